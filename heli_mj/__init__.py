@@ -1,0 +1,15 @@
+"""heli_mj: land an autonomous model helicopter on a moving ship deck in MuJoCo.
+
+The physics-free parts (params, rotor, dynamics, trim, control, mpc, deck) never import
+mujoco; `heli_mj.frames` is the one module that knows both MuJoCo's and the thesis's frames.
+"""
+
+from pathlib import Path
+
+__version__ = "0.1.0"
+
+ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets"
+
+
+class HeliMjError(ValueError):
+    """A user-facing error: bad parameter, bad CLI value, unwritable path. One line."""

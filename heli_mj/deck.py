@@ -1,0 +1,104 @@
+"""Deck motion models (thesis 6.1). Pure numpy, NED.
+
+A deck motion is anything with `state(t) -> DeckState`; the simulation loop only calls that,
+so sea-state models plug in without touching the loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from heli_mj.dynamics import psi_inverse, rotation
+
+
+@dataclass(frozen=True)
+class DeckState:
+    """Pose and motion of the landing-pad point and the deck plane, NED / Euler ZYX."""
+
+    t: float
+    position: np.ndarray  # s_pf (m)
+    euler: np.ndarray  # Theta_pf (rad)
+    velocity: np.ndarray  # m/s
+    euler_rate: np.ndarray  # rad/s
+    acceleration: np.ndarray  # m/s^2
+    euler_acc: np.ndarray  # rad/s^2
+
+    @property
+    def R(self) -> np.ndarray:
+        return rotation(self.euler)
+
+    @property
+    def normal_up(self) -> np.ndarray:
+        """N_pf = R(Theta_pf) (0, 0, -1): the deck normal pointing up (sec. 6.2.2)."""
+        return self.R @ np.array([0.0, 0.0, -1.0])
+
+    @property
+    def omega_body(self) -> np.ndarray:
+        return psi_inverse(self.euler) @ self.euler_rate
+
+    @property
+    def omega_world(self) -> np.ndarray:
+        return self.R @ self.omega_body
+
+    @property
+    def alpha_world(self) -> np.ndarray:
+        """Angular acceleration in NED: d/dt of sum(rate_i * e_i) for the ZYX axes."""
+        phi, theta, psi = self.euler
+        dphi, dth, dpsi = self.euler_rate
+        ddphi, ddth, ddpsi = self.euler_acc
+        cps, sps, cth, sth = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta)
+        e_phi = np.array([cps * cth, sps * cth, -sth])
+        e_th = np.array([-sps, cps, 0.0])
+        e_psi = np.array([0.0, 0.0, 1.0])
+        de_phi = np.array(
+            [-sps * cth * dpsi - cps * sth * dth, cps * cth * dpsi - sps * sth * dth, -cth * dth]
+        )
+        de_th = dpsi * np.array([-cps, -sps, 0.0])
+        return ddphi * e_phi + dphi * de_phi + ddth * e_th + dth * de_th + ddpsi * e_psi
+
+    def point_velocity(self, p_ned: np.ndarray) -> np.ndarray:
+        """Velocity of the deck-fixed point currently at p_ned."""
+        return self.velocity + np.cross(self.omega_world, np.asarray(p_ned) - self.position)
+
+
+class DeckMotion(Protocol):
+    def state(self, t: float) -> DeckState: ...
+
+
+@dataclass(frozen=True)
+class SinusoidDeck:
+    """Eq. 6.1: s_pf = A_s sin(w (t - dt_pf)), Theta_pf = A_Theta sin(w (t - dt_pf)).
+
+    Defaults are the equation as printed: A_s = (1/5, 1, 1/4) m, A_Theta = (1/4, 1/2, 1/5) rad,
+    w = 1 rad/s, relative to the ship's steady cruise (Galilean invariance, sec. 6.1).
+    `scale` multiplies every amplitude (0 gives a still deck).
+    """
+
+    dt_pf: float = 0.0
+    amp_position: tuple[float, float, float] = (0.2, 1.0, 0.25)
+    amp_euler: tuple[float, float, float] = (0.25, 0.5, 0.2)
+    omega: float = 1.0
+    scale: float = 1.0
+    mean_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def state(self, t: float) -> DeckState:
+        w = self.omega
+        ph = w * (t - self.dt_pf)
+        s, c = np.sin(ph), np.cos(ph)
+        As = self.scale * np.asarray(self.amp_position)
+        Ae = self.scale * np.asarray(self.amp_euler)
+        return DeckState(
+            t=float(t),
+            position=np.asarray(self.mean_position) + As * s,
+            euler=Ae * s,
+            velocity=As * w * c,
+            euler_rate=Ae * w * c,
+            acceleration=-As * w * w * s,
+            euler_acc=-Ae * w * w * s,
+        )
+
+    def amplitude_bound(self) -> np.ndarray:
+        return self.scale * np.asarray(self.amp_position)

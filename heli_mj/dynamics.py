@@ -1,0 +1,87 @@
+"""The 12-state analytic model x = (s, v, Theta, omega) of eq. 2.19 and 4.47. Pure numpy.
+
+s: position NED (m), v: velocity NED (m/s), Theta = (phi, theta, psi) Euler ZYX (rad),
+omega = (p, q, r) body FRD angular velocity (rad/s). Inputs u = (a, b, T_M, T_T).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from heli_mj.params import HeliParams
+from heli_mj.rotor import body_wrench
+
+NX = 12
+NU = 4
+
+
+def rot_x(phi: float) -> np.ndarray:
+    c, s = np.cos(phi), np.sin(phi)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(psi: float) -> np.ndarray:
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def rotation(euler: np.ndarray) -> np.ndarray:
+    """R = R_psi R_theta R_phi, body FRD -> NED (eq. 2.7-2.10)."""
+    phi, theta, psi = euler
+    return rot_z(psi) @ rot_y(theta) @ rot_x(phi)
+
+
+def euler_from_rotation(R: np.ndarray) -> np.ndarray:
+    """Inverse of `rotation` (ZYX), theta in (-pi/2, pi/2)."""
+    theta = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
+    phi = np.arctan2(R[2, 1], R[2, 2])
+    psi = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([phi, theta, psi])
+
+
+def psi_matrix(euler: np.ndarray) -> np.ndarray:
+    """Psi of eq. 2.19: Theta_dot = Psi omega."""
+    phi, theta, _ = euler
+    sp, cp, tt, ct = np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta)
+    return np.array([[1, sp * tt, cp * tt], [0, cp, -sp], [0, sp / ct, cp / ct]])
+
+
+def psi_inverse(euler: np.ndarray) -> np.ndarray:
+    """Psi^-1 of eq. 2.18: omega = Psi^-1 Theta_dot."""
+    phi, theta, _ = euler
+    sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+    return np.array([[1, 0, -st], [0, cp, sp * ct], [0, -sp, cp * ct]])
+
+
+def f(
+    params: HeliParams,
+    x: np.ndarray,
+    u: np.ndarray,
+    f_ext_ned: np.ndarray | None = None,
+) -> np.ndarray:
+    """x_dot = f(x, u) of eq. 4.47 (with the consistent tail-rotor sign).
+
+    f_ext_ned is an optional extra force at the centre of gravity (e.g. gust drag, eq. 2.24).
+    """
+    v = x[3:6]
+    euler = x[6:9]
+    omega = x[9:12]
+    R = rotation(euler)
+    force_b, moment_b = body_wrench(params, u)
+    acc = R @ force_b / params.m + np.array([0.0, 0.0, params.g])
+    if f_ext_ned is not None:
+        acc = acc + np.asarray(f_ext_ned) / params.m
+    I = params.inertia
+    omega_dot = np.linalg.solve(I, moment_b - np.cross(omega, I @ omega))  # eq. 2.4
+    return np.concatenate([v, acc, psi_matrix(euler) @ omega, omega_dot])
+
+
+def drag_force(params: HeliParams, v_ned: np.ndarray, wind_ned: np.ndarray) -> np.ndarray:
+    """Eq. 2.24: D = 1/2 C_D rho A |v_rel|^2 along the air's velocity relative to the body."""
+    v_rel = np.asarray(wind_ned) - np.asarray(v_ned)
+    return 0.5 * params.C_D * params.rho * params.drag_area * np.linalg.norm(v_rel) * v_rel

@@ -1,0 +1,103 @@
+"""The one frame boundary between MuJoCo and the thesis.
+
+MuJoCo: world z-up (x north, y west, z up), body FLU, quaternions (w, x, y, z), free-joint
+linear velocity in the world frame and angular velocity in the body frame.
+Thesis: world NED, body FRD, Euler ZYX (phi, theta, psi) with R = R_psi R_theta R_phi.
+Both changes of basis are M = diag(1, -1, -1) (its own inverse). Nothing else converts frames.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from heli_mj.dynamics import euler_from_rotation, psi_matrix, rotation
+
+M = np.diag([1.0, -1.0, -1.0])
+_MV = np.array([1.0, -1.0, -1.0])
+
+
+def vec_to_ned(v_mj: np.ndarray) -> np.ndarray:
+    """A world vector (position, velocity, force) from MuJoCo z-up to NED."""
+    return _MV * np.asarray(v_mj)
+
+
+def vec_to_mj(v_ned: np.ndarray) -> np.ndarray:
+    """A world vector from NED to MuJoCo z-up."""
+    return _MV * np.asarray(v_ned)
+
+
+body_to_frd = vec_to_ned  # FLU -> FRD is the same flip
+body_to_flu = vec_to_mj
+
+
+def rot_to_ned(R_mj: np.ndarray) -> np.ndarray:
+    """Rotation body FLU -> world z-up  ==>  body FRD -> NED."""
+    return M @ R_mj @ M
+
+
+def rot_to_mj(R_ned: np.ndarray) -> np.ndarray:
+    return M @ R_ned @ M
+
+
+def quat_to_rot(q: np.ndarray) -> np.ndarray:
+    R = np.empty(9)
+    mujoco.mju_quat2Mat(R, np.asarray(q, dtype=float))
+    return R.reshape(3, 3)
+
+
+def rot_to_quat(R: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
+    return q
+
+
+def quat_to_euler(q_mj: np.ndarray) -> np.ndarray:
+    """MuJoCo quaternion (wxyz, FLU -> z-up) to thesis Euler angles (phi, theta, psi)."""
+    return euler_from_rotation(rot_to_ned(quat_to_rot(q_mj)))
+
+
+def euler_to_quat(euler: np.ndarray) -> np.ndarray:
+    return rot_to_quat(rot_to_mj(rotation(euler)))
+
+
+def quat_wxyz_to_xyzw(q: np.ndarray) -> dict:
+    """For Foxglove (x, y, z, w)."""
+    return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
+
+
+def state_from_mj(qpos7: np.ndarray, qvel6: np.ndarray) -> np.ndarray:
+    """Free-joint qpos (7) and qvel (6) -> thesis state x = (s, v, Theta, omega)."""
+    x = np.empty(12)
+    x[0:3] = vec_to_ned(qpos7[0:3])
+    x[3:6] = vec_to_ned(qvel6[0:3])
+    x[6:9] = quat_to_euler(qpos7[3:7])
+    x[9:12] = body_to_frd(qvel6[3:6])
+    return x
+
+
+def state_to_mj(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    qpos = np.empty(7)
+    qvel = np.empty(6)
+    qpos[0:3] = vec_to_mj(x[0:3])
+    qpos[3:7] = euler_to_quat(x[6:9])
+    qvel[0:3] = vec_to_mj(x[3:6])
+    qvel[3:6] = body_to_flu(x[9:12])
+    return qpos, qvel
+
+
+def xdot_from_mj(x: np.ndarray, qacc6: np.ndarray) -> np.ndarray:
+    """MuJoCo free-joint accelerations -> thesis x_dot (s_dot = v, Theta_dot = Psi omega)."""
+    xd = np.empty(12)
+    xd[0:3] = x[3:6]
+    xd[3:6] = vec_to_ned(qacc6[0:3])
+    xd[6:9] = psi_matrix(x[6:9]) @ x[9:12]
+    xd[9:12] = body_to_frd(qacc6[3:6])
+    return xd
+
+
+def rotor_ctrl(main_force_frd, main_moment_frd, tail_force_frd, out: np.ndarray) -> None:
+    """Rotor wrench (body FRD) -> the 7 site-motor controls (site frame = body FLU)."""
+    out[0:3] = body_to_flu(main_force_frd)
+    out[3:6] = body_to_flu(main_moment_frd)
+    out[6] = -tail_force_frd[1]  # FRD y -> FLU y

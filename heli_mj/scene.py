@@ -1,0 +1,165 @@
+"""Build the MuJoCo scene from the MJCF assets and HeliParams; cached ids and state access.
+
+The only module besides `frames` that imports mujoco for physics; every conversion between
+MuJoCo's and the thesis's frames goes through `heli_mj.frames`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from heli_mj import ASSETS_DIR, frames
+from heli_mj.deck import DeckState
+from heli_mj.params import HeliParams
+from heli_mj.rotor import rotor_wrench
+
+ROTOR_ACTUATORS = ("main_fx", "main_fy", "main_fz", "main_mx", "main_my", "main_mz", "tail_fy")
+SKID_GEOMS = ("skid_left", "skid_right")
+TAIL_GEOMS = ("tail_boom", "tail_rotor_disc")
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    timestep: float = 0.001  # s; 1 kHz resolves skid contacts (solref 4 ms = 4 steps)
+    scene_file: str = "scene.xml"
+
+
+class Scene:
+    """MjModel + MjData with ids cached at construction (never looked up in the loop)."""
+
+    def __init__(
+        self,
+        params: HeliParams | None = None,
+        config: SceneConfig | None = None,
+        spec_hook=None,
+    ):
+        self.params = params or HeliParams()
+        self.config = config or SceneConfig()
+        spec = mujoco.MjSpec.from_file(str(ASSETS_DIR / self.config.scene_file))
+        p = self.params
+        body = spec.body("heli")
+        body.mass = p.m
+        body.inertia = [p.Ixx, p.Iyy, p.Izz]
+        body.ipos = [0.0, 0.0, 0.0]
+        spec.site("main_rotor").pos = frames.body_to_flu(p.p_main)
+        spec.site("tail_rotor").pos = frames.body_to_flu(p.p_tail)
+        spec.option.timestep = self.config.timestep
+        spec.option.gravity = [0.0, 0.0, -p.g]
+        if spec_hook is not None:  # e.g. tests adding a free box on the deck
+            spec_hook(spec)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.heli_body = m.body("heli").id
+        self.deck_body = m.body("deck").id
+        self.heli_qadr = int(m.jnt_qposadr[m.joint("heli_root").id])
+        self.heli_vadr = int(m.jnt_dofadr[m.joint("heli_root").id])
+        self.deck_qadr = int(m.jnt_qposadr[m.joint("deck_root").id])
+        self.deck_vadr = int(m.jnt_dofadr[m.joint("deck_root").id])
+        self.ctrl_adr = np.array(
+            [int(m.actuator_ctrladr[m.actuator(n).id]) if hasattr(m, "actuator_ctrladr")
+             else m.actuator(n).id for n in ROTOR_ACTUATORS]
+        )
+        self._ctrl = np.zeros(7)
+        self.skid_geoms = tuple(m.geom(n).id for n in SKID_GEOMS)
+        self.tail_geoms = tuple(m.geom(n).id for n in TAIL_GEOMS)
+        self.deck_geom = m.geom("deck").id
+        self.heli_geoms = tuple(
+            g for g in range(m.ngeom)
+            if m.geom_bodyid[g] == self.heli_body and m.geom_contype[g] != 0
+        )
+        self.deck_mass = float(m.body_mass[self.deck_body])
+        self.deck_inertia = np.array(m.body_inertia[self.deck_body])
+        # skid bottom below the centre of gravity (FLU z of the lowest skid point)
+        g = self.skid_geoms[0]
+        self.skid_bottom_z = float(m.geom_pos[g][2] - m.geom_size[g][0])
+
+    # -- helicopter ----------------------------------------------------------
+    def heli_state(self) -> np.ndarray:
+        d = self.data
+        return frames.state_from_mj(
+            d.qpos[self.heli_qadr:self.heli_qadr + 7], d.qvel[self.heli_vadr:self.heli_vadr + 6]
+        )
+
+    def set_heli_state(self, x: np.ndarray) -> None:
+        qpos, qvel = frames.state_to_mj(x)
+        self.data.qpos[self.heli_qadr:self.heli_qadr + 7] = qpos
+        self.data.qvel[self.heli_vadr:self.heli_vadr + 6] = qvel
+
+    def heli_xdot(self, x: np.ndarray) -> np.ndarray:
+        return frames.xdot_from_mj(x, self.data.qacc[self.heli_vadr:self.heli_vadr + 6])
+
+    def apply_rotor(self, u: np.ndarray | None) -> None:
+        """Rotor inputs (a, b, T_M, T_T) -> site-motor controls. None: rotors off."""
+        if u is None:
+            self._ctrl[:] = 0.0
+        else:
+            w = rotor_wrench(self.params, u)
+            frames.rotor_ctrl(w.main_force, w.main_moment, w.tail_force, self._ctrl)
+        self.data.ctrl[self.ctrl_adr] = self._ctrl
+
+    def apply_external_force(self, f_ned: np.ndarray | None) -> None:
+        """An extra force at the helicopter's centre of gravity (e.g. gust drag)."""
+        xf = self.data.xfrc_applied[self.heli_body]
+        xf[:] = 0.0
+        if f_ned is not None:
+            xf[0:3] = frames.vec_to_mj(f_ned)
+
+    # -- deck ------------------------------------------------------------------
+    def prescribe_deck(self, ds: DeckState) -> None:
+        """Set the deck's pose and velocity to the motion model and feed forward m a, I alpha
+        so that the step carries it along the motion; contacts see its true velocity."""
+        d = self.data
+        qa, va = self.deck_qadr, self.deck_vadr
+        d.qpos[qa:qa + 3] = frames.vec_to_mj(ds.position)
+        R_mj = frames.rot_to_mj(ds.R)
+        d.qpos[qa + 3:qa + 7] = frames.rot_to_quat(R_mj)
+        d.qvel[va:va + 3] = frames.vec_to_mj(ds.velocity)
+        w_world = frames.vec_to_mj(ds.omega_world)
+        d.qvel[va + 3:va + 6] = R_mj.T @ w_world  # free joint: angular velocity in body frame
+        I_w = R_mj @ np.diag(self.deck_inertia) @ R_mj.T
+        alpha = frames.vec_to_mj(ds.alpha_world)
+        xf = d.xfrc_applied[self.deck_body]
+        xf[0:3] = self.deck_mass * (frames.vec_to_mj(ds.acceleration) - self.model.opt.gravity)
+        xf[3:6] = I_w @ alpha + np.cross(w_world, I_w @ w_world)
+
+    def deck_pose_ned(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        qa = self.deck_qadr
+        return frames.vec_to_ned(d.qpos[qa:qa + 3]), frames.quat_to_euler(d.qpos[qa + 3:qa + 7])
+
+    # -- contacts ----------------------------------------------------------------
+    def heli_deck_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
+        """(helicopter geom id, contact point NED, deck-normal force N, penetration) for each
+        helicopter-deck contact. Valid after mj_step2 / mj_forward."""
+        m, d = self.model, self.data
+        out = []
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom[0]), int(c.geom[1])
+            if g1 == self.deck_geom:
+                hg = g2
+            elif g2 == self.deck_geom:
+                hg = g1
+            else:
+                continue
+            if m.geom_bodyid[hg] != self.heli_body:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            out.append((hg, frames.vec_to_ned(c.pos.copy()), float(f6[0]), float(c.dist)))
+        return out
+
+    def point_velocity_ned(self, body: int, p_ned: np.ndarray) -> np.ndarray:
+        """World velocity (NED) of the material point of `body` at p_ned."""
+        d = self.data
+        v6 = np.zeros(6)
+        # velocity of the body frame at its origin (world-aligned): rot then lin
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, body, v6, 0)
+        p_mj = frames.vec_to_mj(p_ned)
+        r = p_mj - d.xpos[body]
+        v = v6[3:6] + np.cross(v6[0:3], r)
+        return frames.vec_to_ned(v)

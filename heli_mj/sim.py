@@ -1,0 +1,217 @@
+"""The one simulation loop. Scenarios compose it; sinks observe it and never steer it.
+
+    deck motion -> mj_step1 -> state (thesis frame) -> pilot (planner + cascade) -> rotor
+    wrench -> actuator ctrl -> mj_step2 -> touchdown judge -> sinks
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from heli_mj import frames
+from heli_mj.deck import DeckMotion, DeckState
+from heli_mj.dynamics import drag_force
+from heli_mj.scene import Scene
+
+
+@dataclass
+class Reference:
+    """What the translational loop is asked to follow (NED), and the attitude it commands."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    euler: np.ndarray | None = None  # attitude reference from the outer loop (rad)
+    omega: np.ndarray | None = None  # (p, q, r) reference (rad/s)
+
+
+@dataclass
+class StepRecord:
+    """Everything a sink may want about one physics step (state before the step)."""
+
+    t: float
+    x: np.ndarray  # thesis state (s, v, Theta, omega), NED/FRD
+    u: np.ndarray  # rotor inputs (a, b, T_M, T_T); zeros with rotors off
+    ref: Reference | None
+    deck: DeckState
+    phase: str
+    heli_pos_mj: np.ndarray  # MuJoCo world (z-up) pose, for renderers and /tf
+    heli_quat_mj: np.ndarray  # wxyz
+    deck_pos_mj: np.ndarray
+    deck_quat_mj: np.ndarray
+    height_above_deck: float  # lowest skid point above the deck plane, along its normal (m)
+    skid_forces: dict[str, float]  # contact normal force per helicopter geom in contact (N)
+    wind_ned: np.ndarray
+    plan: np.ndarray | None = None  # (K, 3) planned positions NED, only on steps that replan
+    plan_t: np.ndarray | None = None
+    events: list[str] = field(default_factory=list)
+
+
+class Pilot(Protocol):
+    """Anything that turns (t, measured state, deck) into rotor inputs; None = rotors off."""
+
+    phase: str
+
+    def command(self, t: float, x: np.ndarray, deck: DeckState) -> np.ndarray | None: ...
+
+    def reference(self) -> Reference | None: ...
+
+
+class Sink(Protocol):
+    def start(self, sim: Simulation) -> None: ...
+
+    def step(self, rec: StepRecord) -> None: ...
+
+    def finish(self, result: dict) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class Wind(Protocol):
+    def velocity(self, t: float) -> np.ndarray: ...
+
+
+class Observer(Protocol):
+    """Part of the loop that watches contacts (the touchdown judge)."""
+
+    def observe(self, sim: Simulation, rec: StepRecord) -> None: ...
+
+
+class Simulation:
+    def __init__(
+        self,
+        scene: Scene,
+        deck: DeckMotion,
+        pilot: Pilot,
+        wind: Wind | None = None,
+        control_every: int = 1,
+        sinks: list | None = None,
+        observers: list | None = None,
+        config: dict | None = None,
+    ):
+        self.scene = scene
+        self.deck = deck
+        self.pilot = pilot
+        self.wind = wind
+        self.control_every = max(1, int(control_every))
+        self.sinks = list(sinks or [])
+        self.observers = list(observers or [])
+        self.config = dict(config or {})
+        self.u = np.zeros(4)
+        self.u_on = False
+        self.stop_requested = False
+        self.stop_reason = ""
+        self.k = 0
+        self._pending_events: list[str] = []
+        self._plan = None
+
+    @property
+    def t(self) -> float:
+        return float(self.scene.data.time)
+
+    def emit(self, event: str) -> None:
+        self._pending_events.append(event)
+
+    def publish_plan(self, t: np.ndarray, positions: np.ndarray) -> None:
+        self._plan = (np.asarray(t), np.asarray(positions))
+
+    def request_stop(self, reason: str) -> None:
+        self.stop_requested = True
+        self.stop_reason = reason
+
+    def init_state(self, x0: np.ndarray) -> None:
+        sc = self.scene
+        sc.set_heli_state(x0)
+        sc.prescribe_deck(self.deck.state(self.t))
+        mujoco.mj_forward(sc.model, sc.data)
+
+    def step(self) -> StepRecord:
+        sc = self.scene
+        m, d = sc.model, sc.data
+        t = self.t
+        ds = self.deck.state(t)
+        sc.prescribe_deck(ds)
+        mujoco.mj_step1(m, d)
+        x = sc.heli_state()
+        if self.k % self.control_every == 0:
+            u = self.pilot.command(t, x, ds)
+            self.u_on = u is not None
+            self.u = np.zeros(4) if u is None else np.asarray(u, dtype=float)
+            sc.apply_rotor(u)
+        wind = np.zeros(3) if self.wind is None else np.asarray(self.wind.velocity(t))
+        sc.apply_external_force(drag_force(sc.params, x[3:6], wind) if self.wind else None)
+        mujoco.mj_step2(m, d)
+        self.k += 1
+        rec = self._record(t, x, ds, wind)
+        for ob in self.observers:
+            ob.observe(self, rec)
+        rec.events.extend(self._pending_events)
+        self._pending_events = []
+        for s in self.sinks:
+            s.step(rec)
+        return rec
+
+    def _record(self, t, x, ds, wind) -> StepRecord:
+        sc = self.scene
+        d = sc.data
+        forces: dict[str, float] = {}
+        contacts = sc.heli_deck_contacts()
+        for gid, _p, fn, _dist in contacts:
+            name = sc.model.geom(gid).name
+            forces[name] = forces.get(name, 0.0) + fn
+        # lowest skid point above the deck plane (rec is the state before this step)
+        R = frames.rot_to_ned(frames.quat_to_rot(d.qpos[sc.heli_qadr + 3:sc.heli_qadr + 7]))
+        n_up = ds.normal_up
+        h = np.inf
+        for sx in (-0.35, 0.35):
+            for sy in (-0.22, 0.22):
+                p = x[0:3] + R @ np.array([sx, sy, -sc.skid_bottom_z])
+                h = min(h, float(n_up @ (ds.position - p)) * -1.0)
+        plan_t, plan = (None, None)
+        if self._plan is not None:
+            plan_t, plan = self._plan
+            self._plan = None
+        return StepRecord(
+            t=t, x=x, u=self.u.copy(), ref=self.pilot.reference(), deck=ds,
+            phase=self.pilot.phase,
+            heli_pos_mj=d.qpos[sc.heli_qadr:sc.heli_qadr + 3].copy(),
+            heli_quat_mj=d.qpos[sc.heli_qadr + 3:sc.heli_qadr + 7].copy(),
+            deck_pos_mj=d.qpos[sc.deck_qadr:sc.deck_qadr + 3].copy(),
+            deck_quat_mj=d.qpos[sc.deck_qadr + 3:sc.deck_qadr + 7].copy(),
+            height_above_deck=h, skid_forces=forces, wind_ned=wind,
+            plan=plan, plan_t=plan_t,
+        )
+
+    def run(self, duration: float) -> None:
+        """Step until `duration` simulated seconds have passed or a stop is requested.
+        Sinks are started here; closing them is the caller's job (see `run_with_sinks`)."""
+        n = int(round(duration / self.scene.model.opt.timestep))
+        for _ in range(n):
+            if self.stop_requested:
+                break
+            self.step()
+
+
+def run_with_sinks(sim: Simulation, duration: float, make_result) -> dict:
+    """Run, then hand the result to every sink; sinks are always closed (even on Ctrl-C),
+    so an interrupted run leaves readable logs and playable videos up to that point."""
+    started = []
+    try:
+        for s in sim.sinks:
+            s.start(sim)
+            started.append(s)
+        sim.run(duration)
+        result = make_result()
+        for s in sim.sinks:
+            s.finish(result)
+        return result
+    finally:
+        for s in started:
+            try:
+                s.close()
+            except Exception:  # noqa: BLE001 - a failing sink must not hide the real error
+                pass
