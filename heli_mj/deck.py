@@ -7,11 +7,12 @@ so sea-state models plug in without touching the loop.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
 
-from heli_mj.dynamics import psi_inverse, rotation
+from heli_mj.dynamics import cross, psi_inverse, rotation
 
 
 @dataclass(frozen=True)
@@ -26,24 +27,24 @@ class DeckState:
     acceleration: np.ndarray  # m/s^2
     euler_acc: np.ndarray  # rad/s^2
 
-    @property
+    @cached_property
     def R(self) -> np.ndarray:
         return rotation(self.euler)
 
-    @property
+    @cached_property
     def normal_up(self) -> np.ndarray:
         """N_pf = R(Theta_pf) (0, 0, -1): the deck normal pointing up (sec. 6.2.2)."""
         return self.R @ np.array([0.0, 0.0, -1.0])
 
-    @property
+    @cached_property
     def omega_body(self) -> np.ndarray:
         return psi_inverse(self.euler) @ self.euler_rate
 
-    @property
+    @cached_property
     def omega_world(self) -> np.ndarray:
         return self.R @ self.omega_body
 
-    @property
+    @cached_property
     def alpha_world(self) -> np.ndarray:
         """Angular acceleration in NED: d/dt of sum(rate_i * e_i) for the ZYX axes."""
         phi, theta, psi = self.euler
@@ -61,7 +62,7 @@ class DeckState:
 
     def point_velocity(self, p_ned: np.ndarray) -> np.ndarray:
         """Velocity of the deck-fixed point currently at p_ned."""
-        return self.velocity + np.cross(self.omega_world, np.asarray(p_ned) - self.position)
+        return self.velocity + cross(self.omega_world, np.asarray(p_ned) - self.position)
 
 
 class DeckMotion(Protocol):

@@ -31,9 +31,23 @@ def rot_z(psi: float) -> np.ndarray:
 
 
 def rotation(euler: np.ndarray) -> np.ndarray:
-    """R = R_psi R_theta R_phi, body FRD -> NED (eq. 2.7-2.10)."""
+    """R = R_psi R_theta R_phi, body FRD -> NED (eq. 2.7-2.10), multiplied out."""
     phi, theta, psi = euler
-    return rot_z(psi) @ rot_y(theta) @ rot_x(phi)
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    return np.array([
+        [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+        [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+        [-st, ct * sf, ct * cf],
+    ])
+
+
+def cross(a, b) -> np.ndarray:
+    """3-vector cross product (np.cross is slow for single vectors; complex-safe)."""
+    return np.array([
+        a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
+    ])
 
 
 def euler_from_rotation(R: np.ndarray) -> np.ndarray:
@@ -77,7 +91,7 @@ def f(
     if f_ext_ned is not None:
         acc = acc + np.asarray(f_ext_ned) / params.m
     I = params.inertia
-    omega_dot = np.linalg.solve(I, moment_b - np.cross(omega, I @ omega))  # eq. 2.4
+    omega_dot = np.linalg.solve(I, moment_b - cross(omega, I @ omega))  # eq. 2.4
     return np.concatenate([v, acc, psi_matrix(euler) @ omega, omega_dot])
 
 

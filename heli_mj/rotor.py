@@ -17,6 +17,10 @@ import numpy as np
 from heli_mj.params import HeliParams
 
 
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 @dataclass(frozen=True)
 class RotorWrench:
     """Forces (N) and moments (N m) in body FRD.
@@ -57,8 +61,8 @@ def body_wrench(params: HeliParams, u: np.ndarray) -> tuple[np.ndarray, np.ndarr
     w = rotor_wrench(params, u)
     force = w.main_force + w.tail_force
     moment = (
-        np.cross(params.p_main, w.main_force)
-        + np.cross(params.p_tail, w.tail_force)
+        _cross(params.p_main, w.main_force)
+        + _cross(params.p_tail, w.tail_force)
         + w.main_moment
     )
     return force, moment

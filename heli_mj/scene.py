@@ -13,6 +13,7 @@ import numpy as np
 
 from heli_mj import ASSETS_DIR, frames
 from heli_mj.deck import DeckState
+from heli_mj.dynamics import cross
 from heli_mj.params import HeliParams
 from heli_mj.rotor import rotor_wrench
 
@@ -124,7 +125,7 @@ class Scene:
         alpha = frames.vec_to_mj(ds.alpha_world)
         xf = d.xfrc_applied[self.deck_body]
         xf[0:3] = self.deck_mass * (frames.vec_to_mj(ds.acceleration) - self.model.opt.gravity)
-        xf[3:6] = I_w @ alpha + np.cross(w_world, I_w @ w_world)
+        xf[3:6] = I_w @ alpha + cross(w_world, I_w @ w_world)
 
     def deck_pose_ned(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data
@@ -161,5 +162,5 @@ class Scene:
         mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, body, v6, 0)
         p_mj = frames.vec_to_mj(p_ned)
         r = p_mj - d.xpos[body]
-        v = v6[3:6] + np.cross(v6[0:3], r)
+        v = v6[3:6] + cross(v6[0:3], r)
         return frames.vec_to_ned(v)

@@ -1,0 +1,59 @@
+"""Translational controller of thesis 4.3: LQR with integral action (eq. 4.36-4.39) and the
+minimum-norm feedforward (eq. 4.33-4.35), on the exact linearization at trim (4.4.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import pinv, solve_continuous_are
+
+from heli_mj.params import HeliParams
+from heli_mj.trim import translational_model, trim
+
+THESIS_QX = (1, 1, 1000, 1, 1, 1000, 1, 1, 1)  # eq. 4.39
+THESIS_QU = (1, 1, 1, 1)
+
+
+def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray):
+    """Theorem 3.7.1 through scipy's Riccati solver: L = R^-1 B^T S."""
+    S = solve_continuous_are(A, B, Q, R)
+    return np.linalg.solve(R, B.T @ S), S
+
+
+class TranslationalController:
+    """u_tr = u_tr,0 + L_ff s_ddot_ref - L_tr S_tr,I (eq. 4.40), u_tr = (T_M, phi, theta, psi)."""
+
+    def __init__(self, params: HeliParams, Qx=THESIS_QX, Qu=THESIS_QU, integral_limit=5.0):
+        self.params = params
+        t = trim(params)
+        self.u0 = np.array([t.u0[2], *t.euler0])  # (T_M0, phi0, theta0, psi0)
+        self.A_tr, self.B_tr = translational_model(params)  # eq. 4.30 (exact, 4.4.1)
+        Z3, I3 = np.zeros((3, 3)), np.eye(3)
+        self.A_I = np.block([[Z3, I3, Z3], [np.zeros((6, 3)), self.A_tr]])  # eq. 4.36
+        self.B_I = np.vstack([np.zeros((3, 4)), self.B_tr])
+        self.Qx = np.diag(np.asarray(Qx, dtype=float))
+        self.Qu = np.diag(np.asarray(Qu, dtype=float))
+        self.L, self.S = lqr(self.A_I, self.B_I, self.Qx, self.Qu)  # eq. 4.37-4.38
+        self.L_ff = pinv(self.B_tr[3:6])  # eq. 4.33-4.35 with P_tr,ff = I: minimum norm
+        self.integral = np.zeros(3)
+        self.integral_limit = float(integral_limit)
+        self.freeze_integral = False
+
+    def riccati_residual(self) -> float:
+        A, B, S = self.A_I, self.B_I, self.S
+        R = A.T @ S + S @ A + self.Qx - S @ B @ np.linalg.solve(self.Qu, B.T @ S)  # eq. 3.23
+        return float(np.max(np.abs(R)))
+
+    def closed_loop_eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A_I - self.B_I @ self.L)
+
+    def reset(self) -> None:
+        self.integral[:] = 0.0
+
+    def __call__(self, x, pos_ref, vel_ref, acc_ref, dt: float) -> np.ndarray:
+        e = x[0:3] - pos_ref  # eq. 4.31
+        if not self.freeze_integral:
+            self.integral = np.clip(
+                self.integral + e * dt, -self.integral_limit, self.integral_limit
+            )
+        S = np.concatenate([self.integral, e, x[3:6] - vel_ref])
+        return self.u0 + self.L_ff @ acc_ref - self.L @ S  # eq. 4.40

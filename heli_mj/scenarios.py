@@ -1,0 +1,292 @@
+"""Flight scenarios of thesis ch. 4-5: attitude tracking, figure eight, wind gusts.
+
+Each is a small composition of Scene + deck + pilot + Simulation; none copies the loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from heli_mj.control.attitude import AttitudeController, wrap_angle
+from heli_mj.control.cascade import CascadeConfig, CascadeController
+from heli_mj.deck import SinusoidDeck
+from heli_mj.dynamics import rotation
+from heli_mj.params import HeliParams
+from heli_mj.scene import Scene, SceneConfig
+from heli_mj.sim import Reference, Simulation
+from heli_mj.trim import trim
+
+# Free-flight scenarios fly far from the ship so that nothing touches the deck.
+FREE_FLIGHT_ORIGIN = np.array([-80.0, -80.0, -60.0])  # NED, m
+
+
+class TrajectoryPilot:
+    """Cascade tracking a reference trajectory (t -> pos, vel, acc), every control step."""
+
+    phase = "track"
+
+    def __init__(self, cascade: CascadeController, trajectory):
+        self.cascade = cascade
+        self.trajectory = trajectory
+        self._ref: Reference | None = None
+
+    def command(self, t, x, deck):
+        pos, vel, acc = self.trajectory(t)
+        u = self.cascade.command(x, pos, vel, acc)
+        c = self.cascade
+        self._ref = Reference(pos, vel, acc, c.last_euler_ref.copy(), c.last_euler_rate_ref.copy())
+        return u
+
+    def reference(self):
+        return self._ref
+
+
+class AttitudePilot:
+    """Attitude loop alone with fixed T_M (Fig. 4.2-4.6)."""
+
+    phase = "attitude"
+
+    def __init__(self, att: AttitudeController, T_M: float, amp: float = 0.5):
+        self.att, self.T_M, self.amp = att, T_M, amp
+        self._ref = None
+
+    def command(self, t, x, deck):
+        ref = self.amp * np.sin(t) * np.ones(3)
+        rate = self.amp * np.cos(t) * np.ones(3)
+        acc = -self.amp * np.sin(t) * np.ones(3)
+        u = self.att(x, ref, rate, self.T_M, acc)
+        self._ref = Reference(x[0:3], x[3:6], np.zeros(3), ref, rate)
+        return np.array([u[0], u[1], self.T_M, u[2]])
+
+    def reference(self):
+        return self._ref
+
+
+def _make_sim(params, pilot, x0, timestep, control_every=1, wind=None, sinks=None, config=None):
+    scene = Scene(params, SceneConfig(timestep=timestep))
+    sim = Simulation(scene, SinusoidDeck(scale=0.0), pilot, wind=wind,
+                     control_every=control_every, sinks=sinks, config=config)
+    sim.init_state(x0)
+    return sim
+
+
+def attitude_tracking(
+    thrust_scale: float = 1.0,
+    duration: float = 10.0,
+    feedforward: bool = False,
+    params: HeliParams | None = None,
+    timestep: float = 0.001,
+) -> dict:
+    """Track 0.5 sin(t) rad on all three angles with T_M = S m g (sec. 4.2.4-4.2.5)."""
+    params = params or HeliParams()
+    att = AttitudeController(params, feedforward=feedforward)
+    pilot = AttitudePilot(att, thrust_scale * params.m * params.g)
+    x0 = np.zeros(12)
+    x0[0:3] = FREE_FLIGHT_ORIGIN + np.array([0, 0, -400.0])
+    sim = _make_sim(params, pilot, x0, timestep)
+    errs = []
+    n = int(round(duration / timestep))
+    for _ in range(n):
+        rec = sim.step()
+        errs.append(wrap_angle(rec.x[6:9] - pilot._ref.euler))
+    e = np.degrees(np.abs(np.array(errs)))
+    mx = e.max(axis=0)
+    return {
+        "thrust_scale": thrust_scale,
+        "feedforward": feedforward,
+        "max_error_deg": {"phi": float(mx[0]), "theta": float(mx[1]), "psi": float(mx[2])},
+        "rms_error_deg": dict(zip(("phi", "theta", "psi"),
+                                  np.sqrt((e**2).mean(axis=0)).round(6).tolist())),
+        "closed_loop_poles": sorted(np.linalg.eigvals(att.A - att.B @ att.L).real.tolist()),
+        "duration": duration,
+    }
+
+
+# -- figure eight (sec. 5.1) --------------------------------------------------------
+def bump(t: float) -> tuple[float, float, float]:
+    """f_smooth of eq. 5.2 and its first two derivatives.
+
+    As printed, f(5) = e^-1 but f = 1 for t > 5 (a jump). The reading that matches the text
+    ('C1 around t = 5') is f = exp(1 - 1/(1 - (0.2 t - 1)^2)), which reaches 1 with zero slope.
+    """
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    if t >= 5.0:
+        return 1.0, 0.0, 0.0
+    y = 0.2 * t - 1.0
+    w = 1.0 - y * y
+    f = np.exp(1.0 - 1.0 / w)
+    g1 = -2.0 * y / w**2
+    g2 = -2.0 / w**2 - 8.0 * y * y / w**3
+    return f, f * g1 * 0.2, f * (g1 * g1 + g2) * 0.04
+
+
+@dataclass(frozen=True)
+class FigureEight:
+    """Table 5.1: Gamma_8 = R(alpha, beta, gamma) [a sin wt, a sin wt cos wt, 0] * f_smooth."""
+
+    a: float = 6.0
+    omega: float = 0.7
+    angles_deg: tuple = (45.0, 45.0, 45.0)
+    origin: tuple = tuple(FREE_FLIGHT_ORIGIN)
+
+    def __call__(self, t: float):
+        a, w = self.a, self.omega
+        R = rotation(np.radians(self.angles_deg))
+        s, c = np.sin(w * t), np.cos(w * t)
+        s2, c2 = np.sin(2 * w * t), np.cos(2 * w * t)
+        g = np.array([a * s, 0.5 * a * s2, 0.0])
+        g1 = np.array([a * w * c, a * w * c2, 0.0])
+        g2 = np.array([-a * w * w * s, -2 * a * w * w * s2, 0.0])
+        f, f1, f2 = bump(t)
+        pos = f * g
+        vel = f1 * g + f * g1
+        acc = f2 * g + 2 * f1 * g1 + f * g2
+        o = np.asarray(self.origin)
+        return o + R @ pos, R @ vel, R @ acc
+
+
+def _hover_x0(params: HeliParams, pos: np.ndarray) -> np.ndarray:
+    x0 = trim(params).x0.copy()
+    x0[0:3] = pos
+    return x0
+
+
+def figure_eight(
+    omega: float = 0.7,
+    duration: float = 50.0,
+    params: HeliParams | None = None,
+    timestep: float = 0.001,
+    control_every: int = 1,
+    cascade: CascadeConfig | None = None,
+    diverge_m: float = 10.0,
+) -> dict:
+    """Fly the eight; `stable` = the position error stays below `diverge_m` and the error over
+    the last 10 s is no larger than over the 10 s before (no growth)."""
+    params = params or HeliParams()
+    traj = FigureEight(omega=omega)
+    cas = CascadeController(params, timestep * control_every, cascade)
+    pilot = TrajectoryPilot(cas, traj)
+    sim = _make_sim(params, pilot, _hover_x0(params, np.asarray(traj.origin)), timestep,
+                    control_every)
+    n = int(round(duration / timestep))
+    err = np.empty(n)
+    ang = np.empty(n)
+    diverged = False
+    for k in range(n):
+        rec = sim.step()
+        pos, _, _ = traj(rec.t)
+        err[k] = np.linalg.norm(rec.x[0:3] - pos)
+        ang[k] = np.degrees(np.max(np.abs(wrap_angle(rec.x[6:9]))))
+        if err[k] > diverge_m or not np.isfinite(err[k]):
+            diverged = True
+            err, ang = err[: k + 1], ang[: k + 1]
+            break
+    w10 = int(round(10.0 / timestep))
+    grows = False
+    if not diverged and len(err) >= 2 * w10:
+        grows = err[-w10:].max() > 1.5 * err[-2 * w10:-w10].max() + 0.05
+    stable = (not diverged) and (not grows)
+    return {
+        "omega": omega,
+        "stable": bool(stable),
+        "diverged": bool(diverged),
+        "max_position_error": float(err.max()),
+        "rms_position_error": float(np.sqrt(np.mean(err**2))),
+        "max_angle_deg": float(ang.max()),
+        "t_end": float(len(err) * timestep),
+        "stability_test": f"position error < {diverge_m} m for {duration} s and the max error "
+                          "of the last 10 s <= 1.5 x that of the 10 s before + 5 cm",
+    }
+
+
+def eight_boundary(lo: float = 0.5, hi: float = 1.5, tol: float = 0.01, **kw) -> dict:
+    """Largest stable omega by bisection (stable at lo, unstable at hi)."""
+    runs = {}
+
+    def stable(w):
+        r = figure_eight(omega=w, **kw)
+        runs[round(w, 4)] = r["stable"]
+        return r["stable"]
+
+    if not stable(lo):
+        return {"omega_boundary": None, "reason": f"unstable already at omega={lo}", "runs": runs}
+    while stable(hi):
+        lo, hi = hi, hi * 1.5
+        if hi > 10:
+            return {"omega_boundary": None, "reason": "stable up to omega=10", "runs": runs}
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if stable(mid):
+            lo = mid
+        else:
+            hi = mid
+    return {"omega_boundary": round(lo, 4), "first_unstable": round(hi, 4), "tolerance": tol,
+            "runs": runs, "thesis_boundary": 0.75}
+
+
+# -- wind gusts (sec. 5.3) ----------------------------------------------------------------
+@dataclass(frozen=True)
+class Gust:
+    """Eq. 5.12 (impulse) / 5.13 (step) along `direction` (not normalised: the thesis's
+    V_d (i + j + k)), starting at t0."""
+
+    kind: str = "step"
+    amplitude: float = 5.0
+    t_d: float = 0.3
+    t0: float = 1.0
+    direction: tuple = (1.0, 1.0, 1.0)
+
+    def speed(self, t: float) -> float:
+        tau = t - self.t0
+        A, td = self.amplitude, self.t_d
+        if tau < 0:
+            return 0.0
+        if self.kind == "impulse":
+            return A / 2 * (1 - np.cos(np.pi * tau / td)) if tau <= 2 * td else 0.0
+        return A / 2 * (1 - np.cos(np.pi * tau / td)) if tau <= td else A
+
+    def velocity(self, t: float) -> np.ndarray:
+        return self.speed(t) * np.asarray(self.direction, dtype=float)
+
+
+def gust_response(
+    kind: str = "step",
+    amplitude: float = 5.0,
+    t0: float = 1.0,
+    duration: float = 10.0,
+    params: HeliParams | None = None,
+    timestep: float = 0.001,
+    cascade: CascadeConfig | None = None,
+) -> dict:
+    params = params or HeliParams()
+    origin = FREE_FLIGHT_ORIGIN
+    cas = CascadeController(params, timestep, cascade)
+
+    def hold(t):
+        return origin, np.zeros(3), np.zeros(3)
+
+    pilot = TrajectoryPilot(cas, hold)
+    gust = Gust(kind=kind, amplitude=amplitude, t0=t0)
+    sim = _make_sim(params, pilot, _hover_x0(params, origin), timestep, wind=gust)
+    n = int(round(duration / timestep))
+    dev = np.empty(n)
+    tt = np.empty(n)
+    for k in range(n):
+        rec = sim.step()
+        tt[k] = rec.t
+        dev[k] = np.linalg.norm(rec.x[0:3] - origin)
+    after = tt >= t0
+    big = np.nonzero(after & (dev > 0.05))[0]
+    time_to_5cm = float(tt[big[-1]] - t0) if len(big) else 0.0
+    return {
+        "kind": kind,
+        "amplitude": amplitude,
+        "t_gust": t0,
+        "max_deviation": float(dev.max()),
+        "final_offset": float(dev[-1]),
+        "time_to_5cm": time_to_5cm,
+        "duration": duration,
+    }

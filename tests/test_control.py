@@ -1,0 +1,89 @@
+"""Cascaded controller (thesis ch. 4-5): design checks and flights in MuJoCo."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from heli_mj import scenarios as S
+from heli_mj.analysis import cascade_closed_loop, cascade_report
+from heli_mj.control.attitude import THESIS_POLES, AttitudeController
+from heli_mj.control.cascade import CascadeConfig, CascadeController, Differentiator
+from heli_mj.control.translational import TranslationalController
+from heli_mj.params import HeliParams
+
+P = HeliParams()
+
+
+def test_attitude_poles_are_the_designed_ones():
+    att = AttitudeController(P)
+    np.testing.assert_allclose(np.sort(att.closed_loop_eigenvalues().real),
+                               np.sort(THESIS_POLES), atol=1e-6)
+    assert np.abs(att.closed_loop_eigenvalues().imag).max() < 1e-6
+
+
+def test_lqr_satisfies_riccati_and_is_stable():
+    tr = TranslationalController(P)
+    assert tr.riccati_residual() < 1e-8
+    assert tr.closed_loop_eigenvalues().real.max() < 0
+    # minimum-norm feedforward reproduces any commanded acceleration (eq. 4.33)
+    acc = np.array([0.3, -0.2, 0.5])
+    np.testing.assert_allclose(tr.B_tr[3:6] @ (tr.L_ff @ acc), acc, atol=1e-12)
+
+
+def test_differentiator_is_a_derivative_at_low_frequency():
+    dt = 0.001
+    d = Differentiator(dt, 0.01, n=1)
+    t = np.arange(0, 10, dt)
+    y = np.array([d(np.array([np.sin(2 * ti)]))[0] for ti in t])
+    # at 2 rad/s, s/(1+0.01 s)^2 has gain 0.9996 and a 2 atan(0.02) = 0.04 rad lag
+    np.testing.assert_allclose(y[5000:], 2 * 0.9996 * np.cos(2 * t[5000:] - 2 * np.arctan(0.02)), atol=2e-3)
+
+
+@pytest.mark.parametrize("scale", [0.8, 1.0, 1.2])
+def test_attitude_tracking_in_mujoco(scale):
+    r = S.attitude_tracking(scale)
+    assert max(r["max_error_deg"].values()) < 2.5
+
+
+def test_figure_eight_at_0_7_is_stable():
+    r = S.figure_eight(0.7, duration=30.0)
+    assert r["stable"]
+    assert r["max_position_error"] < 0.5
+
+
+@pytest.mark.parametrize("kind", ["step", "impulse"])
+def test_gust_rejected_within_1cm_by_10s(kind):
+    r = S.gust_response(kind, amplitude=5.0, t0=1.0, duration=10.0)
+    assert r["max_deviation"] > 0.005  # the gust did push the helicopter
+    assert r["final_offset"] < 0.01
+
+
+def test_cascade_eigenvalues_and_mujoco_agree():
+    r = cascade_report(P)
+    assert r["cascade_stable"]  # eq. 5.10: with the differentiated rate references
+    assert not r["cascade_stable_without_rate_reference"]  # eq. 5.7: p_ref = q_ref = r_ref = 0
+    lam = np.linalg.eigvals(cascade_closed_loop(P, with_differentiator=False)).real.max()
+    # MuJoCo with zero rate references diverges at the predicted rate
+    cas = CascadeController(P, 0.001, CascadeConfig(rate_reference=False))
+    o = S.FREE_FLIGHT_ORIGIN
+    pilot = S.TrajectoryPilot(cas, lambda t: (o, np.zeros(3), np.zeros(3)))
+    x0 = S._hover_x0(P, o)
+    x0[0] += 0.01
+    sim = S._make_sim(P, pilot, x0, 0.001)
+    dev = np.array([np.linalg.norm(sim.step().x[0:3] - o) for _ in range(20000)])
+    rate = np.log(dev[15000:].max() / dev[10000:15000].max()) / 5.0
+    assert rate == pytest.approx(lam, rel=0.2)
+
+
+def test_controllers_never_import_mujoco():
+    code = (
+        "import sys; import heli_mj.control.cascade, heli_mj.control.attitude, "
+        "heli_mj.control.translational, heli_mj.trim, heli_mj.dynamics, heli_mj.rotor, "
+        "heli_mj.deck, heli_mj.analysis\n"
+        "try:\n    import heli_mj.mpc\nexcept ImportError:\n    pass\n"
+        "assert 'mujoco' not in sys.modules, sorted(m for m in sys.modules if 'mujoco' in m)"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
