@@ -98,7 +98,7 @@ def attitude_tracking(
         "feedforward": feedforward,
         "max_error_deg": {"phi": float(mx[0]), "theta": float(mx[1]), "psi": float(mx[2])},
         "rms_error_deg": dict(zip(("phi", "theta", "psi"),
-                                  np.sqrt((e**2).mean(axis=0)).round(6).tolist())),
+                                  np.sqrt((e**2).mean(axis=0)).round(6).tolist(), strict=True)),
         "closed_loop_poles": sorted(np.linalg.eigvals(att.A - att.B @ att.L).real.tolist()),
         "duration": duration,
     }

@@ -38,7 +38,8 @@ def test_differentiator_is_a_derivative_at_low_frequency():
     t = np.arange(0, 10, dt)
     y = np.array([d(np.array([np.sin(2 * ti)]))[0] for ti in t])
     # at 2 rad/s, s/(1+0.01 s)^2 has gain 0.9996 and a 2 atan(0.02) = 0.04 rad lag
-    np.testing.assert_allclose(y[5000:], 2 * 0.9996 * np.cos(2 * t[5000:] - 2 * np.arctan(0.02)), atol=2e-3)
+    expected = 2 * 0.9996 * np.cos(2 * t[5000:] - 2 * np.arctan(0.02))
+    np.testing.assert_allclose(y[5000:], expected, atol=2e-3)
 
 
 @pytest.mark.parametrize("scale", [0.8, 1.0, 1.2])

@@ -69,7 +69,9 @@ class CascadeController:
         )
         self.translational = TranslationalController(params, c.Qx, c.Qu, c.integral_limit)
         self.diff = Differentiator(self.dt, c.diff_time_constant)
-        self.diff2 = Differentiator(self.dt, c.diff_time_constant) if c.attitude_feedforward else None
+        self.diff2 = (
+            Differentiator(self.dt, c.diff_time_constant) if c.attitude_feedforward else None
+        )
         self.last_euler_ref = np.zeros(3)
         self.last_euler_rate_ref = np.zeros(3)
         self.last_T_M = params.m * params.g
