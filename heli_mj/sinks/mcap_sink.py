@@ -1,0 +1,420 @@
+"""MCAP logs that open in Foxglove: a 3D view (/tf, /scene) and plots of every signal.
+
+World frame "world" is MuJoCo's z-up world (x north, y west, z up); child frames "helicopter"
+and "deck" are the two free bodies. Numeric topics are in the thesis's frames (NED, FRD, Euler
+ZYX, SI units, rad). log_time = publish_time = simulated time in ns.
+
+Messages are serialized in the simulation's thread and handed to a writer thread through a
+deque; only that thread touches the mcap Writer, so a Ctrl-C landing anywhere in the loop can
+not leave a half-written record, and close() (or interpreter exit) still finishes the file.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import os
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from heli_mj import HeliMjError, __version__, frames
+from heli_mj.sinks import foxglove_schemas as fs
+
+try:  # optional, 2-3x faster; the output is the same JSON
+    import orjson
+except ImportError:  # pragma: no cover - depends on the environment
+    orjson = None
+
+WORLD, HELI, DECK = "world", "helicopter", "deck"
+
+TOPICS = {
+    "/tf": fs.FRAME_TRANSFORM,
+    "/scene": fs.SCENE_UPDATE,
+    "/state": fs.STATE,
+    "/reference": fs.REFERENCE,
+    "/control": fs.CONTROL,
+    "/deck": fs.DECK,
+    "/contacts": fs.CONTACTS,
+    "/touchdown": fs.TOUCHDOWN,
+    "/log": fs.LOG,
+}
+LOG_INFO, LOG_WARNING = 2, 3
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, set | frozenset | tuple):
+        return list(o)
+    raise TypeError(f"{type(o).__name__} is not JSON serializable")
+
+
+def _finite(o):
+    """NaN and infinities -> None (JSON has neither)."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_finite(v) for v in o]
+    return o
+
+
+def dumps(obj) -> bytes:
+    """Compact JSON bytes; non-finite numbers become null."""
+    if orjson is not None:
+        return orjson.dumps(obj, default=_json_default,
+                            option=orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS)
+    try:
+        return json.dumps(obj, separators=(",", ":"), allow_nan=False,
+                          default=_json_default).encode()
+    except ValueError:
+        s = json.dumps(obj, separators=(",", ":"), default=_json_default)
+        return json.dumps(_finite(json.loads(s)), separators=(",", ":")).encode()
+
+
+def _stamp(t_ns: int) -> dict:
+    return {"sec": t_ns // 1_000_000_000, "nsec": t_ns % 1_000_000_000}
+
+
+def _vec(v) -> dict:
+    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+def _ned(v) -> dict:
+    return {"n": float(v[0]), "e": float(v[1]), "d": float(v[2])}
+
+
+def _color(rgba) -> dict:
+    return {"r": float(rgba[0]), "g": float(rgba[1]), "b": float(rgba[2]), "a": float(rgba[3])}
+
+
+def _pose(pos, quat_wxyz) -> dict:
+    return {"position": _vec(pos), "orientation": frames.quat_wxyz_to_xyzw(quat_wxyz)}
+
+
+def _entity(t_ns: int, frame_id: str, eid: str, frame_locked: bool, **prims) -> dict:
+    e = {
+        "timestamp": _stamp(t_ns), "frame_id": frame_id, "id": eid,
+        "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": frame_locked, "metadata": [],
+    }
+    for k in ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models"):
+        e[k] = prims.get(k, [])
+    return e
+
+
+def _line_strip(points_mj: np.ndarray, rgba, thickness: float) -> dict:
+    return {
+        "type": 0, "pose": _pose((0, 0, 0), (1, 0, 0, 0)), "thickness": thickness,
+        "scale_invariant": True, "points": [_vec(p) for p in points_mj],
+        "color": _color(rgba), "colors": [], "indices": [],
+    }
+
+
+def _geom_rgba(model, g: int) -> np.ndarray:
+    rgba = np.array(model.geom_rgba[g], dtype=float)
+    mat = int(model.geom_matid[g])
+    if mat >= 0:
+        rgba = np.array(model.mat_rgba[mat], dtype=float)
+        tex = int(model.mat_texid[mat][1]) if model.mat_texid.ndim == 2 else int(
+            model.mat_texid[mat])
+        if tex >= 0:  # a textured material: use the texture's mean colour
+            adr, n = int(model.tex_adr[tex]), int(model.tex_nchannel[tex])
+            size = int(model.tex_width[tex] * model.tex_height[tex] * n)
+            px = np.asarray(model.tex_data[adr:adr + size], dtype=float).reshape(-1, n)
+            rgba[:3] *= px[:, :3].mean(axis=0) / 255.0
+    return rgba
+
+
+def body_primitives(model, body: int) -> dict[str, list]:
+    """Foxglove primitives for the visible geoms of one body, in the body's frame."""
+    import mujoco
+
+    G = mujoco.mjtGeom
+    out: dict[str, list] = {"cubes": [], "spheres": [], "cylinders": []}
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] != body:
+            continue
+        rgba = _geom_rgba(model, g)
+        if rgba[3] <= 0.0:
+            continue
+        typ, size = int(model.geom_type[g]), model.geom_size[g]
+        pose = _pose(model.geom_pos[g], model.geom_quat[g])
+        col = _color(rgba)
+        if typ == G.mjGEOM_BOX:
+            out["cubes"].append({"pose": pose, "size": _vec(2 * size), "color": col})
+        elif typ == G.mjGEOM_PLANE:
+            sx = 2 * size[0] if size[0] > 0 else 200.0
+            sy = 2 * size[1] if size[1] > 0 else 200.0
+            out["cubes"].append({"pose": pose, "size": _vec((sx, sy, 0.01)), "color": col})
+        elif typ == G.mjGEOM_SPHERE:
+            out["spheres"].append({"pose": pose, "size": _vec([2 * size[0]] * 3), "color": col})
+        elif typ == G.mjGEOM_ELLIPSOID:
+            out["spheres"].append({"pose": pose, "size": _vec(2 * size), "color": col})
+        elif typ in (G.mjGEOM_CYLINDER, G.mjGEOM_CAPSULE):
+            length = 2 * size[1] + (2 * size[0] if typ == G.mjGEOM_CAPSULE else 0.0)
+            out["cylinders"].append({
+                "pose": pose, "size": _vec((2 * size[0], 2 * size[0], length)),
+                "bottom_scale": 1.0, "top_scale": 1.0, "color": col,
+            })
+    return out
+
+
+class _WriterThread(threading.Thread):
+    """Owns the mcap Writer: drains (channel, t_ns, bytes) records, finishes the file."""
+
+    def __init__(self, path: Path, compression: str, chunk_size: int, meta: dict,
+                 channels: dict[str, dict]):
+        super().__init__(name="heli_mj-mcap", daemon=False)
+        from mcap.writer import CompressionType, Writer
+
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                "none": CompressionType.NONE}[compression]
+        try:
+            self.file = open(path, "wb")  # noqa: SIM115 - closed by the thread
+        except OSError as e:
+            raise HeliMjError(f"cannot write MCAP log {path}: {e.strerror}") from None
+        self.writer = Writer(self.file, chunk_size=chunk_size, compression=comp)
+        self.writer.start(profile="", library=f"heli_mj {__version__}")
+        self.channel_ids: dict[str, int] = {}
+        for topic, schema in channels.items():
+            sid = self.writer.register_schema(
+                name=schema["title"], encoding="jsonschema", data=dumps(schema)
+            )
+            self.channel_ids[topic] = self.writer.register_channel(
+                topic=topic, message_encoding="json", schema_id=sid
+            )
+        for name, data in meta.items():
+            self.writer.add_metadata(name=name, data=data)
+        self.queue: collections.deque = collections.deque()
+        self.stop = threading.Event()
+        self.error: BaseException | None = None
+        self.messages = 0
+
+    def _drain(self) -> None:
+        q, w = self.queue, self.writer
+        while q:
+            cid, t_ns, data = q.popleft()
+            w.add_message(channel_id=cid, log_time=t_ns, data=data, publish_time=t_ns)
+            self.messages += 1
+        self.file.flush()
+
+    def run(self) -> None:
+        main = threading.main_thread()
+        try:
+            while not self.stop.is_set() and main.is_alive():
+                self.stop.wait(0.1)
+                self._drain()
+            self._drain()
+        except BaseException as e:  # noqa: BLE001 - reported by close()
+            self.error = e
+        finally:
+            try:
+                self.writer.finish()
+            finally:
+                self.file.close()
+
+
+class McapSink:
+    """Log a run to an MCAP file for Foxglove.
+
+    Options:
+      path          output file (.mcap; its folder must exist)
+      rate_hz       log rate of the numeric topics and /tf (default 100 Hz, decimated by t)
+      scene_hz      how often the static scene and the flown path are republished on /scene
+                    (so that seeking anywhere shows them); 0 = only at the start
+      compression   "zstd" (default), "lz4" or "none"; chunk_size in bytes
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        rate_hz: float = 100.0,
+        scene_hz: float = 1.0,
+        compression: str = "zstd",
+        chunk_size: int = 256 * 1024,
+    ):
+        self.path = Path(path)
+        if not self.path.parent.is_dir():
+            raise HeliMjError(f"MCAP folder {self.path.parent} does not exist")
+        if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and rate_hz > 0):
+            raise HeliMjError(f"MCAP rate_hz={rate_hz!r} must be a positive number")
+        if not (isinstance(scene_hz, int | float) and math.isfinite(scene_hz) and scene_hz >= 0):
+            raise HeliMjError(f"MCAP scene_hz={scene_hz!r} must be a number >= 0")
+        if compression not in ("zstd", "lz4", "none"):
+            raise HeliMjError(f"MCAP compression={compression!r} must be zstd, lz4 or none")
+        self.rate_hz = float(rate_hz)
+        self.scene_hz = float(scene_hz)
+        self.compression = compression
+        self.chunk_size = int(chunk_size)
+        self._thread: _WriterThread | None = None
+        self._k = 0
+        self._k_scene = 0
+        self._t_last = 0.0
+        self._phase = None
+        self._finished = False
+        self._trail: list[np.ndarray] = []
+        self._t_trail = -math.inf
+
+    # -- Sink protocol -----------------------------------------------------------------------
+    def start(self, sim) -> None:
+        import mujoco
+
+        self._sim = sim
+        cfg = dict(sim.config)
+        meta = {
+            "heli_mj": {
+                "version": __version__,
+                "seed": "" if cfg.get("seed") is None else str(cfg.get("seed")),
+                "config": dumps(cfg).decode(),
+                "mujoco": mujoco.__version__,
+                "timestep": repr(float(sim.scene.model.opt.timestep)),
+                "world_frame": "MuJoCo z-up (x north, y west, z up); topics in NED/FRD",
+            }
+        }
+        self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta, TOPICS)
+        self._cid = self._thread.channel_ids
+        sc = sim.scene
+        self._geom_names = [sc.model.geom(g).name for g in sc.heli_geoms]
+        self._static = [
+            (WORLD, "sea", body_primitives(sc.model, 0)),
+            (DECK, "deck", body_primitives(sc.model, sc.deck_body)),
+            (HELI, "helicopter", body_primitives(sc.model, sc.heli_body)),
+        ]
+        self._thread.start()
+        t_ns = self._ns(sim.t)
+        self._log(t_ns, LOG_INFO, f"run started (heli_mj {__version__}, seed {cfg.get('seed')})")
+        self._publish_scene(t_ns)
+
+    def step(self, rec) -> None:
+        t = rec.t
+        self._t_last = t
+        if rec.events or rec.plan is not None or rec.phase != self._phase:
+            t_ns = self._ns(t)
+            if rec.phase != self._phase:
+                if self._phase is not None:
+                    self._log(t_ns, LOG_INFO, f"phase {self._phase} -> {rec.phase}")
+                self._phase = rec.phase
+            for ev in rec.events:
+                self._log(t_ns, LOG_INFO, str(ev))
+            if rec.plan is not None:
+                self._publish_plan(t_ns, rec.plan)
+        if t * self.rate_hz + 1e-6 < self._k:
+            return
+        self._k = math.floor(t * self.rate_hz + 1e-6) + 1
+        self._tick(rec)
+
+    def finish(self, result: dict) -> None:
+        t_ns = self._ns(self._t_last)
+        self._put("/touchdown", t_ns, dumps(result))
+        reason = getattr(self._sim, "stop_reason", "") or "duration reached"
+        self._log(t_ns, LOG_INFO, f"run finished at t = {self._t_last:.3f} s ({reason})")
+        self._finished = True
+
+    def close(self) -> None:
+        th = self._thread
+        if th is None:
+            return
+        if not self._finished:
+            self._log(self._ns(self._t_last), LOG_WARNING,
+                      f"run interrupted at t = {self._t_last:.3f} s (no result)")
+        self._thread = None
+        th.stop.set()
+        th.join()
+        if th.error is not None:
+            raise HeliMjError(f"writing {self.path} failed: {th.error}") from th.error
+
+    # -- messages ------------------------------------------------------------------------------
+    @staticmethod
+    def _ns(t: float) -> int:
+        return max(0, int(round(t * 1e9)))
+
+    def _put(self, topic: str, t_ns: int, data: bytes) -> None:
+        self._thread.queue.append((self._cid[topic], t_ns, data))
+
+    def _log(self, t_ns: int, level: int, message: str) -> None:
+        self._put("/log", t_ns, dumps({
+            "timestamp": _stamp(t_ns), "level": level, "message": message, "name": "heli_mj",
+            "file": "", "line": 0,
+        }))
+
+    def _tick(self, rec) -> None:
+        t = rec.t
+        t_ns = self._ns(t)
+        st = _stamp(t_ns)
+        x = rec.x.tolist()
+        put = self._put
+        put("/tf", t_ns, dumps({
+            "timestamp": st, "parent_frame_id": WORLD, "child_frame_id": HELI,
+            "translation": _vec(rec.heli_pos_mj),
+            "rotation": frames.quat_wxyz_to_xyzw(rec.heli_quat_mj),
+        }))
+        put("/tf", t_ns, dumps({
+            "timestamp": st, "parent_frame_id": WORLD, "child_frame_id": DECK,
+            "translation": _vec(rec.deck_pos_mj),
+            "rotation": frames.quat_wxyz_to_xyzw(rec.deck_quat_mj),
+        }))
+        put("/state", t_ns, dumps({
+            "t": t,
+            "s": {"n": x[0], "e": x[1], "d": x[2]},
+            "v": {"n": x[3], "e": x[4], "d": x[5]},
+            "euler": {"phi": x[6], "theta": x[7], "psi": x[8]},
+            "omega": {"p": x[9], "q": x[10], "r": x[11]},
+            "height_above_deck": float(rec.height_above_deck),
+            "wind": _ned(rec.wind_ned),
+            "phase": rec.phase,
+        }))
+        ref = rec.ref
+        if ref is not None:
+            msg = {"t": t, "s": _ned(ref.position), "v": _ned(ref.velocity),
+                   "a": _ned(ref.acceleration)}
+            if ref.euler is not None:
+                e = ref.euler
+                msg["euler"] = {"phi": float(e[0]), "theta": float(e[1]), "psi": float(e[2])}
+            if ref.omega is not None:
+                w = ref.omega
+                msg["omega"] = {"p": float(w[0]), "q": float(w[1]), "r": float(w[2])}
+            put("/reference", t_ns, dumps(msg))
+        u = rec.u.tolist()
+        put("/control", t_ns, dumps({"t": t, "a": u[0], "b": u[1], "T_M": u[2], "T_T": u[3]}))
+        dk = rec.deck
+        e, er = dk.euler, dk.euler_rate
+        put("/deck", t_ns, dumps({
+            "t": t, "s": _ned(dk.position),
+            "euler": {"phi": float(e[0]), "theta": float(e[1]), "psi": float(e[2])},
+            "v": _ned(dk.velocity),
+            "euler_rate": {"phi": float(er[0]), "theta": float(er[1]), "psi": float(er[2])},
+            "normal_up": _ned(dk.normal_up),
+        }))
+        forces = {n: 0.0 for n in self._geom_names}
+        for n, f in rec.skid_forces.items():
+            forces[n] = float(f)
+        total = float(sum(forces.values()))
+        put("/contacts", t_ns, dumps({"t": t, "force": forces, "total": total,
+                                      "in_contact": bool(rec.skid_forces)}))
+        # the flown path, sampled at 10 Hz, republished with the scene
+        if t - self._t_trail >= 0.1 - 1e-9:
+            self._t_trail = t
+            self._trail.append(np.array(rec.heli_pos_mj, dtype=float))
+        if self.scene_hz > 0 and t * self.scene_hz + 1e-6 >= self._k_scene:
+            self._k_scene = math.floor(t * self.scene_hz + 1e-6) + 1
+            self._publish_scene(t_ns)
+
+    def _publish_scene(self, t_ns: int) -> None:
+        ents = [_entity(t_ns, frame, eid, True, **prims) for frame, eid, prims in self._static]
+        if len(self._trail) >= 2:
+            pts = np.array(self._trail[-2000:])
+            ents.append(_entity(t_ns, WORLD, "path", False,
+                                lines=[_line_strip(pts, (0.9, 0.2, 0.1, 0.9), 2.0)]))
+        self._put("/scene", t_ns, dumps({"deletions": [], "entities": ents}))
+
+    def _publish_plan(self, t_ns: int, plan_ned: np.ndarray) -> None:
+        pts = frames.vec_to_mj(np.asarray(plan_ned, dtype=float).reshape(-1, 3))
+        ent = _entity(t_ns, WORLD, "plan", False,
+                      lines=[_line_strip(pts, (0.1, 0.8, 1.0, 1.0), 3.0)])
+        self._put("/scene", t_ns, dumps({"deletions": [], "entities": [ent]}))

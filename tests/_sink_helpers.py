@@ -1,0 +1,100 @@
+"""A trivial scenario for the sink tests (before the real landing exists): the helicopter
+holds the trim inputs above the moving deck, then its rotors stop and it drops onto the deck."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from heli_mj.deck import SinusoidDeck
+from heli_mj.scene import Scene
+from heli_mj.sim import Reference, Simulation
+from heli_mj.trim import trim
+
+
+class HoverThenDrop:
+    """Trim inputs until t_drop, then rotors off (None)."""
+
+    def __init__(self, u0: np.ndarray, x0: np.ndarray, t_drop: float):
+        self.u0 = np.asarray(u0, dtype=float)
+        self.t_drop = t_drop
+        self.phase = "hover"
+        self._ref = Reference(position=x0[0:3].copy(), velocity=np.zeros(3),
+                              acceleration=np.zeros(3), euler=x0[6:9].copy(), omega=np.zeros(3))
+
+    def command(self, t, x, deck):
+        if t < self.t_drop:
+            self.phase = "hover"
+            return self.u0
+        self.phase = "drop"
+        return None
+
+    def reference(self):
+        return self._ref
+
+
+class FirstContact:
+    """Stands in for the touchdown judge: emits "touchdown" at the first skid contact."""
+
+    def __init__(self):
+        self.t = None
+        self.v_normal = None
+
+    def observe(self, sim, rec):
+        if self.t is None and rec.skid_forces:
+            self.t = rec.t
+            n_up = rec.deck.normal_up
+            v_rel = rec.x[3:6] - rec.deck.point_velocity(rec.x[0:3])
+            self.v_normal = float(-(v_rel @ n_up))
+            sim.emit("touchdown")
+
+
+class Recorder:
+    """Keeps every step's MuJoCo poses (from the simulation's own MjData)."""
+
+    def __init__(self):
+        self.t, self.heli_qpos, self.deck_qpos, self.x = [], [], [], []
+        self.sim = None
+
+    def start(self, sim):
+        self.sim = sim
+
+    def step(self, rec):
+        sc = self.sim.scene
+        self.t.append(rec.t)
+        self.heli_qpos.append(sc.data.qpos[sc.heli_qadr:sc.heli_qadr + 7].copy())
+        self.deck_qpos.append(sc.data.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy())
+        self.x.append(rec.x.copy())
+
+    def finish(self, result):
+        pass
+
+    def close(self):
+        pass
+
+
+def make_sim(sinks, height: float = 1.2, t_drop: float = 0.8, seed: int = 7,
+             plan: bool = False):
+    scene = Scene()
+    tr = trim(scene.params)
+    x0 = tr.x0.copy()
+    x0[2] = -height
+    pilot = HoverThenDrop(tr.u0, x0, t_drop)
+    judge = FirstContact()
+    sim = Simulation(scene, SinusoidDeck(dt_pf=0.0), pilot, sinks=sinks, observers=[judge],
+                     config={"scenario": "hover_then_drop", "height": height,
+                             "t_drop": t_drop, "seed": seed})
+    sim.init_state(x0)
+    if plan:
+        ts = np.linspace(0.0, 2.0, 21)
+        sim.publish_plan(ts, np.column_stack([0.1 * ts, 0 * ts, -height + 0.3 * ts]))
+
+    def make_result():
+        return {
+            "touched_down": judge.t is not None,
+            "success": judge.t is not None,
+            "t_touchdown": judge.t,
+            "v_norm": judge.v_normal,
+            "reason": "test scenario",
+        }
+
+    return sim, judge, make_result
