@@ -8,6 +8,8 @@ Both changes of basis are M = diag(1, -1, -1) (its own inverse). Nothing else co
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -66,14 +68,39 @@ def quat_wxyz_to_xyzw(q: np.ndarray) -> dict:
     return {"x": float(q[1]), "y": float(q[2]), "z": float(q[3]), "w": float(q[0])}
 
 
+def quat_to_euler_fast(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """`quat_to_euler` in closed form (hot loop). With R_ned = M R_mj M:
+    phi = atan2(R_mj[2,1], R_mj[2,2]), theta = asin(R_mj[2,0]), psi = atan2(-R_mj[1,0], R_mj[0,0])
+    for a unit quaternion (w, x, y, z)."""
+    r21 = 2.0 * (y * z + w * x)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    r20 = 2.0 * (x * z - w * y)
+    r10 = 2.0 * (x * y + w * z)
+    r00 = 1.0 - 2.0 * (y * y + z * z)
+    return (math.atan2(r21, r22), math.asin(max(-1.0, min(1.0, r20))), math.atan2(-r10, r00))
+
+
+def euler_to_quat_fast(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
+    """`euler_to_quat` in closed form: R_mj = Rz(-psi) Ry(-theta) Rx(phi), so
+    q = qz(-psi) * qy(-theta) * qx(phi)."""
+    cx, sx = math.cos(0.5 * phi), math.sin(0.5 * phi)
+    cy, sy = math.cos(0.5 * theta), -math.sin(0.5 * theta)
+    cz, sz = math.cos(0.5 * psi), -math.sin(0.5 * psi)
+    return (
+        cz * cy * cx + sz * sy * sx,
+        cz * cy * sx - sz * sy * cx,
+        cz * sy * cx + sz * cy * sx,
+        sz * cy * cx - cz * sy * sx,
+    )
+
+
 def state_from_mj(qpos7: np.ndarray, qvel6: np.ndarray) -> np.ndarray:
     """Free-joint qpos (7) and qvel (6) -> thesis state x = (s, v, Theta, omega)."""
-    x = np.empty(12)
-    x[0:3] = vec_to_ned(qpos7[0:3])
-    x[3:6] = vec_to_ned(qvel6[0:3])
-    x[6:9] = quat_to_euler(qpos7[3:7])
-    x[9:12] = body_to_frd(qvel6[3:6])
-    return x
+    q = qpos7.tolist()
+    v = qvel6.tolist()
+    phi, theta, psi = quat_to_euler_fast(q[3], q[4], q[5], q[6])
+    return np.array([q[0], -q[1], -q[2], v[0], -v[1], -v[2], phi, theta, psi,
+                     v[3], -v[4], -v[5]])
 
 
 def state_to_mj(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

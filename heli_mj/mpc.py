@@ -49,6 +49,7 @@ from scipy.signal import butter
 
 from heli_mj import dynamics, trim
 from heli_mj.deck import DeckMotion
+from heli_mj.geometry import CLEARANCE_POINTS, SKID_BOTTOM
 from heli_mj.params import HeliParams
 
 NX = 12
@@ -57,6 +58,19 @@ POS = slice(0, 3)
 VEL = slice(3, 6)
 EUL = slice(6, 9)
 RATE = slice(9, 12)
+
+
+def _rotation_jacobian(euler: np.ndarray) -> np.ndarray:
+    """dR/dphi, dR/dtheta, dR/dpsi of R = R_psi R_theta R_phi (eq. 2.10), shape (3, 3, 3)."""
+    phi, theta, psi = euler
+    Rx, Ry, Rz = dynamics.rot_x(phi), dynamics.rot_y(theta), dynamics.rot_z(psi)
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp_ = np.cos(psi), np.sin(psi)
+    dRx = np.array([[0, 0, 0], [0, -sf, -cf], [0, cf, -sf]])
+    dRy = np.array([[-st, 0, ct], [0, 0, 0], [-ct, 0, -st]])
+    dRz = np.array([[-sp_, -cp, 0], [cp, -sp_, 0], [0, 0, 0]])
+    return np.stack([Rz @ Ry @ dRx, Rz @ dRy @ Rx, dRz @ Ry @ Rx])
 
 
 # ----------------------------------------------------------------------------------------
@@ -156,9 +170,20 @@ class MPCConfig:
     limits: MPCLimits = field(default_factory=MPCLimits)
     margin: float = 0.1  # delta of eq. 6.16, m
     margin_release_s: float = 0.5  # delta = 0 over the last 0.5 s (eq. 6.16)
-    skid_offset: float = 0.315  # CG height above the skid bottom, m (not in the thesis)
+    skid_offset: float = SKID_BOTTOM  # CG height above the skid bottom, m (not in the thesis)
     sink_rate: float = 0.1  # settling speed into the deck at t_m, m/s (not in the thesis)
-    solver: str = "osqp"  # any qpsolvers solver name
+    # Beyond eq. 6.15 (CG only): keep these body points (FRD; default skid corners and tail
+    # rotor) above the deck plane, linearized in the attitude about a nominal trajectory
+    # (re-linearized `relinearize` times). None: the thesis's CG row with skid_offset.
+    clearance_points: tuple | None = tuple(map(tuple, CLEARANCE_POINTS))
+    relinearize: int = 1
+    # Beyond eq. 6.16: the margin also grows with the time to go, delta >= funnel_rate *
+    # (t_m - t_k) capped at funnel_max, so the deck cannot be met early (0: thesis's margin)
+    funnel_rate: float = 0.15
+    funnel_max: float = 0.5
+    # PIQP (interior point) by default: with the clearance rows OSQP hits its iteration limit
+    # on most deck phases (README, "Deviations"); "osqp" remains a setting
+    solver: str = "piqp"  # any qpsolvers solver name
     solver_settings: dict | None = None  # None: OSQP_SETTINGS when solver == "osqp"
     feas_tol: float = 1e-6  # max allowed constraint violation of an accepted plan
     cache_size: int = 128  # QP structures kept (one per horizon length and limit set)
@@ -243,9 +268,9 @@ class Plan:
     geometric: bool = False
     skid_offset: float = 0.0
     sink_rate: float = 0.0
-    # deck-plane rows N_k^T s_k >= c_k (eq. 6.15); NaN where not imposed
-    geo_normal: np.ndarray | None = None
-    geo_bound: np.ndarray | None = None
+    # deck-plane rows (eq. 6.15, extended): dict with sample index k, coef on (s_k, Theta_k),
+    # const and bound of each row: coef . (s_k, Theta_k) + const >= bound
+    deck_rows: dict | None = None
     cost: float = math.nan
     max_violation: float = math.nan
     status: str = ""
@@ -518,9 +543,13 @@ class TrajectoryPlanner:
         )
         # deck-plane rows (eq. 6.15) on k = 1..m-1: -N_k' s_k <= -c_k; the row at k = m is
         # implied by eq. 6.13 and would make the active set degenerate
-        geo_rows = np.arange(1, m) if geometric else np.zeros(0, dtype=int)
-        idx = (geo_rows[:, None] * NX + np.arange(3)[None, :]).ravel()
-        indptr = np.arange(0, 3 * len(geo_rows) + 1, 3)
+        # with clearance points: one row per point on (s_k, Theta_k), 6 nonzeros
+        npts = 1 if cfg.clearance_points is None else len(cfg.clearance_points)
+        ks = np.arange(1, m) if geometric else np.zeros(0, dtype=int)
+        geo_rows = np.repeat(ks, npts)
+        cols = np.array([0, 1, 2, 6, 7, 8]) if cfg.clearance_points is not None else np.arange(3)
+        idx = (geo_rows[:, None] * NX + cols[None, :]).ravel()
+        indptr = np.arange(0, len(cols) * len(geo_rows) + 1, len(cols))
         st = _Structure(
             m=m,
             P=P,
@@ -569,7 +598,9 @@ class TrajectoryPlanner:
         """delta(t_k) of eq. 6.16: `margin` until the last `margin_release_s`, then 0."""
         cfg = self.config
         remaining = t_m - np.asarray(t_k)
-        return np.where(remaining > cfg.margin_release_s + 1e-9, cfg.margin, 0.0)
+        thesis = np.where(remaining > cfg.margin_release_s + 1e-9, cfg.margin, 0.0)
+        funnel = np.minimum(cfg.funnel_rate * remaining, cfg.funnel_max)
+        return np.maximum(thesis, funnel)
 
     # -- solving ------------------------------------------------------------------------
     def touchdown(
@@ -665,30 +696,10 @@ class TrajectoryPlanner:
         beq = np.concatenate([(x0 - self.x_trim) / sx, st.beq_dyn, dr])
 
         G = h = None
-        geo_normal = geo_bound = None
+        deck_rows = None
         if geometric:
-            ks = st.geo_rows
-            normals = np.empty((m + 1, 3))
-            pads = np.empty((m + 1, 3))
-            for k in range(m + 1):
-                ds = deck.state(float(tk[k]))
-                normals[k] = ds.normal_up
-                pads[k] = ds.position
-            delta = self.margin(tk, tk[-1])
-            # eq. 6.15: N' (s - s_pf - (skid_offset + delta) N) >= 0, N unit
-            c = np.einsum("ki,ki->k", normals, pads) + cfg.skid_offset + delta
-            geo_normal = np.full((m + 1, 3), np.nan)
-            geo_bound = np.full(m + 1, np.nan)
-            geo_normal[ks] = normals[ks]
-            geo_bound[ks] = c[ks]
-            # s = s_trim + sx_pos * xi_pos, sx_pos = 1
-            rhs = -(c[ks] - normals[ks] @ self.x_trim[POS])
-            data = (-normals[ks]).ravel()
-            G = sp.csc_matrix(
-                (data, st.geo_indices, st.geo_indptr), shape=(st.n, len(ks))
-            ).T.tocsc()
-            h = rhs
-        base.update(geo_normal=geo_normal, geo_bound=geo_bound)
+            G, h, deck_rows = self._deck_rows(st, tk, deck, sx, warm)
+        base.update(deck_rows=deck_rows)
 
         initvals = self._initvals(warm, st, x0, target, t0, sx, su)
         settings = dict(OSQP_SETTINGS) if cfg.solver == "osqp" else {}
@@ -696,6 +707,15 @@ class TrajectoryPlanner:
             settings.update(cfg.solver_settings)
         problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, st.lb, st.ub)
         plan = self._attempt(problem, settings, initvals, base, sx, su, qx)
+        if geometric and cfg.clearance_points is not None and not isinstance(warm, Plan):
+            # re-linearize the clearance rows about the solution's attitudes
+            for _ in range(cfg.relinearize):
+                if not plan.ok:
+                    break
+                G, h, deck_rows = self._deck_rows(st, tk, deck, sx, plan)
+                base.update(deck_rows=deck_rows)
+                problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, st.lb, st.ub)
+                plan = self._attempt(problem, settings, plan.z, base, sx, su, qx)
         if (
             not plan.ok
             and cfg.solver == "osqp"
@@ -707,6 +727,62 @@ class TrajectoryPlanner:
             second = self._attempt(problem, OSQP_FALLBACK_SETTINGS, plan.z, base, sx, su, qx)
             plan = replace(second, iterations=plan.iterations + second.iterations)
         return replace(plan, solve_time_s=time.perf_counter() - wall0)
+
+    def _deck_rows(self, st, tk, deck, sx, nominal):
+        """Deck-plane rows G z <= h (eq. 6.15-6.16, extended) and their record (see Plan)."""
+        cfg = self.config
+        m = len(tk) - 1
+        ks = np.arange(1, m)
+        normals = np.empty((m + 1, 3))
+        pads = np.empty((m + 1, 3))
+        for k in range(m + 1):
+            ds = deck.state(float(tk[k]))
+            normals[k] = ds.normal_up
+            pads[k] = ds.position
+        delta = self.margin(tk, tk[-1])
+        npad = np.einsum("ki,ki->k", normals, pads)
+        if cfg.clearance_points is None:
+            # eq. 6.15: N' (s - s_pf - (skid_offset + delta) N) >= 0, N unit
+            c = npad + cfg.skid_offset + delta
+            rows_n = normals[ks]
+            rhs = -(c[ks] - rows_n @ self.x_trim[POS])
+            data = (-rows_n).ravel()
+            coef = np.hstack([rows_n, np.zeros((len(ks), 3))])
+            const = np.zeros(len(ks))
+            bound = c[ks]
+        else:
+            pts = np.asarray(cfg.clearance_points, dtype=float)
+            if isinstance(nominal, Plan) and nominal.ok and len(nominal.x):
+                # nominal attitude at tk from the previous plan (held past its ends)
+                eul_nom = np.stack([np.interp(tk, nominal.t, nominal.x[:, 6 + i])
+                                    for i in range(3)], axis=1)
+            else:  # first solve: trim attitude, turning into the deck's over the horizon
+                w = np.clip((tk - tk[0]) / max(tk[-1] - tk[0], 1e-9), 0, 1)[:, None]
+                eul_deck = np.array([deck.state(float(t)).euler for t in tk])
+                eul_nom = (1 - w) * self.x_trim[EUL] + w * eul_deck
+            coef_l, const_l, bound_l = [], [], []
+            for k in ks:
+                Rk = dynamics.rotation(eul_nom[k])
+                J = _rotation_jacobian(eul_nom[k])  # d(R r)/dTheta = sum_i dR_i r
+                n = normals[k]
+                for r in pts:
+                    g = np.array([n @ (J[i] @ r) for i in range(3)])
+                    # n'(s + R r + g'(Theta - Theta_nom) - s_pf) >= delta
+                    coef_l.append(np.concatenate([n, g]))
+                    const_l.append(n @ (Rk @ r) - g @ eul_nom[k])
+                    bound_l.append(npad[k] + delta[k])
+            coef = np.array(coef_l)
+            const = np.array(const_l)
+            bound = np.array(bound_l)
+            # scaled: s = s_trim + xi_s, Theta = Theta_trim + sx_eul xi_e
+            lhs0 = coef[:, :3] @ self.x_trim[POS] + coef[:, 3:] @ self.x_trim[EUL] + const
+            rhs = -(bound - lhs0)
+            data = (-np.hstack([coef[:, :3], coef[:, 3:] * sx[EUL]])).ravel()
+        G = sp.csc_matrix((data, st.geo_indices, st.geo_indptr),
+                          shape=(st.n, len(st.geo_rows))).T.tocsc()
+        rows = {"k": np.repeat(ks, len(rhs) // max(len(ks), 1)), "coef": coef,
+                "const": const, "bound": bound}
+        return G, rhs, rows
 
     def _attempt(self, problem, settings, initvals, base, sx, su, qx) -> Plan:
         """One qpsolvers call, unpacked into a Plan and checked against the constraints."""
@@ -808,10 +884,12 @@ class TrajectoryPlanner:
             "input_bounds": float(np.max(np.abs(du) - ub_u, initial=0.0)),
             "deck_plane": 0.0,
         }
-        if plan.geometric and plan.geo_normal is not None:
-            ok = ~np.isnan(plan.geo_bound)
-            lhs = np.einsum("ki,ki->k", plan.geo_normal[ok], x[ok][:, POS])
-            out["deck_plane"] = float(np.max(plan.geo_bound[ok] - lhs, initial=0.0))
+        if plan.geometric and plan.deck_rows is not None:
+            g = plan.deck_rows
+            k = g["k"]
+            lhs = (np.einsum("ji,ji->j", g["coef"][:, :3], x[k][:, POS])
+                   + np.einsum("ji,ji->j", g["coef"][:, 3:], x[k][:, EUL]) + g["const"])
+            out["deck_plane"] = float(np.max(g["bound"] - lhs, initial=0.0))
         return out
 
     def check_solution(self, plan: Plan) -> float:

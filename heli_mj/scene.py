@@ -111,21 +111,24 @@ class Scene:
 
     # -- deck ------------------------------------------------------------------
     def prescribe_deck(self, ds: DeckState) -> None:
-        """Set the deck's pose and velocity to the motion model and feed forward m a, I alpha
-        so that the step carries it along the motion; contacts see its true velocity."""
+        """Set the deck's pose and velocity to the motion model and feed forward m a and
+        I alpha + w x I w, so that the step carries it along the motion and contacts see its
+        true velocity (a mocap deck would have zero velocity, REFERENCE.md)."""
         d = self.data
         qa, va = self.deck_qadr, self.deck_vadr
-        d.qpos[qa:qa + 3] = frames.vec_to_mj(ds.position)
+        p, e = ds.position, ds.euler
+        d.qpos[qa:qa + 7] = (p[0], -p[1], -p[2], *frames.euler_to_quat_fast(e[0], e[1], e[2]))
+        v = ds.velocity
+        w_b = frames.body_to_flu(ds.omega_body)  # free joint: angular velocity in body frame
+        d.qvel[va:va + 6] = (v[0], -v[1], -v[2], w_b[0], w_b[1], w_b[2])
         R_mj = frames.rot_to_mj(ds.R)
-        d.qpos[qa + 3:qa + 7] = frames.rot_to_quat(R_mj)
-        d.qvel[va:va + 3] = frames.vec_to_mj(ds.velocity)
-        w_world = frames.vec_to_mj(ds.omega_world)
-        d.qvel[va + 3:va + 6] = R_mj.T @ w_world  # free joint: angular velocity in body frame
-        I_w = R_mj @ np.diag(self.deck_inertia) @ R_mj.T
-        alpha = frames.vec_to_mj(ds.alpha_world)
+        alpha_b = R_mj.T @ frames.vec_to_mj(ds.alpha_world)
+        I = self.deck_inertia
+        tau_b = I * alpha_b + cross(w_b, I * w_b)
+        a = ds.acceleration
         xf = d.xfrc_applied[self.deck_body]
-        xf[0:3] = self.deck_mass * (frames.vec_to_mj(ds.acceleration) - self.model.opt.gravity)
-        xf[3:6] = I_w @ alpha + cross(w_world, I_w @ w_world)
+        xf[0:3] = self.deck_mass * (np.array([a[0], -a[1], -a[2]]) - self.model.opt.gravity)
+        xf[3:6] = R_mj @ tau_b
 
     def deck_pose_ned(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data

@@ -70,7 +70,10 @@ def test_planner_discretization(planner):
 
 def test_margin_eq_6_16(planner):
     t = np.array([0.0, 5.4, 5.5, 6.0])
-    np.testing.assert_allclose(planner.margin(t, 6.0), [0.1, 0.1, 0.0, 0.0])
+    thesis = mpc.TrajectoryPlanner(config=mpc.MPCConfig(funnel_rate=0.0))
+    np.testing.assert_allclose(thesis.margin(t, 6.0), [0.1, 0.1, 0.0, 0.0])
+    # the funnel: delta >= 0.15 (t_m - t) capped at 0.5 m
+    np.testing.assert_allclose(planner.margin(t, 6.0), [0.5, 0.1, 0.075, 0.0])
 
 
 @pytest.mark.parametrize("dt_pf", [0.0, 1.5, 3.0])
@@ -155,9 +158,11 @@ def test_plan_touchdown_retries_with_a_longer_horizon(planner, hover):
     assert planner.check_solution(plan) <= TOL
 
 
-def test_warm_start_equals_cold_and_the_plan_tail(plans, planner):
+def test_warm_start_equals_cold_and_the_plan_tail(hover):
+    # the thesis's CG-only deck row: rows do not depend on a nominal attitude
+    planner = mpc.TrajectoryPlanner(config=mpc.MPCConfig(clearance_points=None))
     deck = SinusoidDeck(dt_pf=1.5)
-    first = plans[1.5]
+    first = planner.touchdown(hover, 0.0, 6.0, deck)
     target = planner.touchdown_target(deck, first.t_end)
     kw = dict(deck=deck)
     cold = planner.solve(first.x[1], 0.1, first.m - 1, target, **kw)
@@ -241,3 +246,27 @@ def test_other_qp_solver_agrees(plans, hover):
     plan = other.touchdown(hover, 0.0, 6.0, SinusoidDeck(dt_pf=3.0))
     assert plan.ok and plan.max_violation <= TOL
     np.testing.assert_allclose(plan.x, plans[3.0].x, atol=1e-5)
+
+
+@pytest.mark.parametrize("dt_pf", [0.0, 3.0])
+def test_clearance_points_stay_above_the_deck_exactly(plans, planner, dt_pf):
+    """The skid corners and tail points, placed with the exact rotation R(Theta) of each
+    planned state, stay above the deck plane by the margin (up to the linearization error)."""
+    from heli_mj.dynamics import rotation
+    from heli_mj.geometry import CLEARANCE_POINTS
+
+    plan = plans[dt_pf]
+    deck = SinusoidDeck(dt_pf=dt_pf)
+    delta = planner.margin(plan.t, plan.t_end)
+    worst = np.inf
+    for k in range(1, plan.m):
+        ds = deck.state(float(plan.t[k]))
+        R = rotation(plan.x[k, 6:9])
+        h = [ds.normal_up @ (plan.x[k, 0:3] + R @ r - ds.position) for r in CLEARANCE_POINTS]
+        worst = min(worst, min(h) - delta[k])
+    assert worst > -0.005
+    # and at t_m the skids sit on the deck: every corner height ~ 0
+    ds = deck.state(plan.t_end)
+    R = rotation(plan.x[-1, 6:9])
+    h = [ds.normal_up @ (plan.x[-1, 0:3] + R @ r - ds.position) for r in CLEARANCE_POINTS[:4]]
+    np.testing.assert_allclose(h, 0.0, atol=1e-6)

@@ -24,6 +24,9 @@ class CascadeConfig:
     T_M_limits: tuple = (0.0, 250.0)  # N, physical collective range
     integral_limit: float = 5.0  # m s, anti-windup clamp on the integral of e
     rate_reference: bool = True  # False: p_ref = q_ref = r_ref = 0 (the eq. 5.7 loop)
+    # Beyond the thesis: divide the collective by cos(phi) cos(theta) (relative to trim) so a
+    # tilted rotor keeps its vertical force; the linear model misses this second-order loss
+    tilt_compensation: bool = False
 
 
 class Differentiator:
@@ -75,6 +78,8 @@ class CascadeController:
         self.last_euler_ref = np.zeros(3)
         self.last_euler_rate_ref = np.zeros(3)
         self.last_T_M = params.m * params.g
+        u0 = self.translational.u0
+        self._cos_trim = float(np.cos(u0[1]) * np.cos(u0[2]))
 
     def reset(self) -> None:
         self.translational.reset()
@@ -91,7 +96,11 @@ class CascadeController:
         yaw_ref: float | None = None,
     ) -> np.ndarray:
         u_tr = self.translational(x, pos_ref, vel_ref, acc_ref, self.dt)
-        T_M = float(np.clip(u_tr[0], *self.config.T_M_limits))
+        T_M = u_tr[0]
+        if self.config.tilt_compensation:
+            c = np.cos(x[6]) * np.cos(x[7])
+            T_M = T_M * self._cos_trim / max(c, 0.5)
+        T_M = float(np.clip(T_M, *self.config.T_M_limits))
         euler_ref = u_tr[1:4].copy()
         if yaw_ref is not None:  # beyond the thesis: the plan's yaw (translation cannot set it)
             euler_ref[2] += yaw_ref - self.translational.u0[3]

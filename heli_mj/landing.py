@@ -1,0 +1,329 @@
+"""Landing on the moving deck (thesis 6.2.3, 7.1): observe -> approach -> hover -> touchdown
+-> settle, with the MPC planner (solve-once as in the thesis, or receding-horizon replanning),
+the cascaded controller tracking its translational reference, and the contact judge.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from heli_mj.control.cascade import CascadeConfig, CascadeController
+from heli_mj.deck import DeckMotion, DeckState, SinusoidDeck
+from heli_mj.mpc import MPCConfig, Plan, TrajectoryPlanner, plan_touchdown
+from heli_mj.params import HeliParams
+from heli_mj.rotor import reaction_torque
+from heli_mj.scene import Scene, SceneConfig
+from heli_mj.sim import Reference, Simulation, run_with_sinks
+from heli_mj.touchdown import TouchdownConfig, TouchdownJudge
+from heli_mj.trim import trim
+
+PLANNERS = ("once", "receding")
+DEFAULT_PLANNER = "receding"
+
+
+@dataclass(frozen=True)
+class LandingConfig:
+    dt_pf: float = 0.0  # deck phase of eq. 6.1 (s)
+    start: tuple = (3.0, 3.0, -8.0)  # NED, relative to the deck's mean position (7.1)
+    planner: str = DEFAULT_PLANNER
+    hover_height: float = 2.0  # touchdown phase starts at s_z = -2 (7.1)
+    approach_s: float = 5.0  # approach plan horizon
+    hover_s: float = 1.0  # settle in the hover before the touchdown plan
+    touchdown_s: float = 6.0  # touchdown horizon (about 6 s in 7.1)
+    # "fixed": t_m = start of the touchdown phase + touchdown_s (the thesis's schedule).
+    # "quiescent": t_m is the moment within `window_s` after that where the predicted deck is
+    # most nearly level (beyond the thesis: a landing-period choice; see README)
+    timing: str = "quiescent"
+    window_s: float = 7.0
+    replan_hz: float = 10.0  # receding-horizon replanning rate
+    replan_stop_s: float = 1.0  # no replanning in the last second before t_m
+    cut_time: float = 0.5  # collective ramp-down after touchdown (s)
+    max_time: float = 40.0  # give up (simulated seconds)
+    timestep: float = 0.001
+    control_every: int = 1
+    seed: int = 0
+    mpc: MPCConfig = field(default_factory=MPCConfig)
+    cascade: CascadeConfig = field(default_factory=lambda: CascadeConfig(tilt_compensation=True))
+    judge: TouchdownConfig = field(default_factory=TouchdownConfig)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return d
+
+
+class LandingPilot:
+    """Phase machine of 6.2.3 feeding the cascade with MPC references."""
+
+    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float):
+        self.params = params
+        self.cfg = cfg
+        self.deck = deck
+        self.cascade = CascadeController(params, dt, cfg.cascade)
+        self.planner = TrajectoryPlanner(params, cfg.mpc)
+        self.trim = trim(params)
+        self.phase = "approach"
+        self.plan: Plan | None = None
+        self.ref_fn = None
+        self.qp_solves = 0
+        self.qp_failures = 0
+        self.qp_wall_s = 0.0
+        self.waved_off = False
+        self.wave_off_reason = ""
+        self.t_touchdown_plan: float | None = None
+        self.t_m: float | None = None
+        self.t_touchdown: float | None = None
+        self._next_replan = np.inf
+        self._ref: Reference | None = None
+        self._sim: Simulation | None = None
+        self._u_at_touchdown = None
+        mean = np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
+        self.hover_point = mean + np.array([0.0, 0.0, -cfg.hover_height])
+
+    # -- planning ---------------------------------------------------------------------
+    def _adopt(self, plan: Plan, t: float) -> None:
+        self.plan = plan
+        self.ref_fn = plan.reference()
+        if self._sim is not None:
+            self._sim.publish_plan(plan.t, plan.x[:, 0:3])
+
+    def _solve(self, fn, *a, **kw) -> Plan:
+        t0 = time.perf_counter()
+        plan = fn(*a, **kw)
+        self.qp_wall_s += time.perf_counter() - t0
+        self.qp_solves += max(1, getattr(plan, "attempts", 1))
+        if not plan.ok:
+            self.qp_failures += 1
+        return plan
+
+    def start(self, sim: Simulation, x0: np.ndarray) -> None:
+        self._sim = sim
+        target = self.planner.hover_state(self.hover_point, psi=0.0)
+        horizon = self.cfg.approach_s
+        for _ in range(4):  # 6.2.3: infeasible -> a longer horizon
+            plan = self._solve(self.planner.approach, x0, 0.0, horizon, target)
+            if plan.ok:
+                break
+            horizon += 2.0
+        if not plan.ok:
+            self._wave_off(0.0, f"approach infeasible: {plan.reason}")
+            return
+        self._adopt(plan, 0.0)
+        self.t_touchdown_plan = plan.t_end + self.cfg.hover_s
+        sim.emit("approach planned")
+
+    def _wave_off(self, t: float, reason: str) -> None:
+        self.waved_off = True
+        self.wave_off_reason = reason
+        self.phase = "waved_off"
+        hp = self.hover_point
+        self.ref_fn = lambda tt: (hp, np.zeros(3), np.zeros(3))
+        if self._sim is not None:
+            self._sim.emit(f"waved off: {reason}")
+            self._sim.request_stop_at = t + 3.0
+
+    def choose_touchdown_time(self, t: float) -> float:
+        """Earliest-best t_m: the predicted deck's tilt (angle of its normal from the vertical)
+        plus a small rate term, minimised over [t + touchdown_s, t + touchdown_s + window_s]."""
+        cfg = self.cfg
+        t_lo = t + cfg.touchdown_s
+        if cfg.timing == "fixed":
+            return t_lo
+        ts = np.arange(t_lo, t_lo + cfg.window_s, 0.01)
+        score = np.empty(len(ts))
+        for i, tk in enumerate(ts):
+            ds = self.deck.state(float(tk))
+            tilt = np.arccos(np.clip(-ds.normal_up[2], -1.0, 1.0))
+            score[i] = tilt + 0.05 * np.linalg.norm(ds.omega_world)
+        return float(ts[int(np.argmin(score))])
+
+    def _begin_touchdown(self, t: float, x: np.ndarray) -> None:
+        Ts = self.cfg.mpc.Ts
+        t_m = self.choose_touchdown_time(t)
+        m = int(np.floor((t_m - t) / Ts + 1e-9))
+        t0 = t_m - m * Ts
+        plan = self._solve(plan_touchdown, self.planner, x, t0, self.deck,
+                           horizon_s=m * Ts)
+        if not plan.ok:
+            self._wave_off(t, plan.reason)
+            return
+        self._adopt(plan, t)
+        self.t_m = plan.t_end
+        self.phase = "touchdown"
+        self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
+        if self._sim is not None:
+            self._sim.emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
+
+    def _replan(self, t: float, x: np.ndarray) -> None:
+        remaining = self.t_m - t
+        m = int(round(remaining / self.cfg.mpc.Ts))
+        if m * self.cfg.mpc.Ts < self.cfg.replan_stop_s:
+            self._next_replan = np.inf
+            return
+        # replan on the sample grid of the fixed landing time t_m
+        t0 = self.t_m - m * self.cfg.mpc.Ts
+        target = self.planner.touchdown_target(self.deck, self.t_m)
+        plan = self._solve(self.planner.solve, x, t0, m, target, deck=self.deck,
+                           geometric=True, warm=self.plan)
+        if plan.ok:
+            self._adopt(plan, t)
+        self._next_replan = t0 + 1.0 / self.cfg.replan_hz
+
+    # -- loop -------------------------------------------------------------------------
+    def on_touchdown(self, t: float) -> None:
+        if self.t_touchdown is None:
+            self.t_touchdown = t
+            self.phase = "settle"
+            self.cascade.translational.freeze_integral = True
+
+    def command(self, t: float, x: np.ndarray, deck: DeckState):
+        cfg = self.cfg
+        if self.phase == "settle":
+            # 7.1 has no after-touchdown; here the collective is ramped down, disc level,
+            # tail rotor balancing the reaction torque (no spin on the deck)
+            s = max(0.0, 1.0 - (t - self.t_touchdown) / cfg.cut_time)
+            if self._u_at_touchdown is None:
+                self._u_at_touchdown = self.cascade.last_T_M
+            T_M = s * self._u_at_touchdown
+            T_T = reaction_torque(self.params, T_M) / -self.params.x_t
+            self._ref = None
+            return np.array([0.0, 0.0, T_M, T_T])
+        if self.phase == "approach" and self.t_touchdown_plan is not None:
+            if self.plan is not None and t >= self.plan.t_end:
+                self.phase = "hover"
+        if self.phase == "hover" and t >= self.t_touchdown_plan - 1e-9:
+            self._begin_touchdown(t, x)
+        elif self.phase == "touchdown" and cfg.planner == "receding" and t >= self._next_replan:
+            self._replan(t, x)
+        pos, vel, acc = self.ref_fn(t)
+        yaw = None
+        u = self.cascade.command(x, pos, vel, acc, yaw)
+        c = self.cascade
+        self._ref = Reference(pos, vel, acc, c.last_euler_ref.copy(),
+                              c.last_euler_rate_ref.copy())
+        return u
+
+    def reference(self):
+        return self._ref
+
+
+def make_deck(cfg: LandingConfig) -> DeckMotion:
+    return SinusoidDeck(dt_pf=cfg.dt_pf)
+
+
+def land(
+    cfg: LandingConfig | None = None,
+    params: HeliParams | None = None,
+    deck: DeckMotion | None = None,
+    sinks: list | None = None,
+    wind=None,
+) -> dict:
+    """Fly one landing; returns the verdict dict (never raises on an infeasible plan)."""
+    cfg = cfg or LandingConfig()
+    if cfg.planner not in PLANNERS:
+        from heli_mj import HeliMjError
+
+        raise HeliMjError(f"planner={cfg.planner!r} is not one of {', '.join(PLANNERS)}")
+    params = params or HeliParams()
+    deck = deck or make_deck(cfg)
+    scene = Scene(params, SceneConfig(timestep=cfg.timestep))
+    dt = cfg.timestep * cfg.control_every
+    pilot = LandingPilot(params, cfg, deck, dt)
+    judge = TouchdownJudge(scene, cfg.judge)
+    sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
+                     sinks=sinks, observers=[judge],
+                     config={"landing": cfg.to_dict(), "seed": cfg.seed})
+    sim.request_stop_at = np.inf
+    x0 = trim(params).x0.copy()
+    mean = np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
+    x0[0:3] = mean + np.asarray(cfg.start, dtype=float)
+    sim.init_state(x0)
+    wall0 = time.perf_counter()
+    pilot.start(sim, x0)
+
+    class _Stopper:  # waved-off runs hold the hover a while, then stop
+        def observe(self, sim_, rec):
+            if sim_.t >= sim_.request_stop_at:
+                sim_.request_stop("waved off")
+
+    sim.observers.append(_Stopper())
+
+    def result() -> dict:
+        r = judge.result()
+        r.update(
+            waved_off=pilot.waved_off,
+            wave_off_reason=pilot.wave_off_reason,
+            planner=cfg.planner,
+            qp_solves=pilot.qp_solves,
+            qp_failures=pilot.qp_failures,
+            qp_wall_s=pilot.qp_wall_s,
+            dt_pf=cfg.dt_pf,
+            start=list(cfg.start),
+            t_m=pilot.t_m,
+            t_end=sim.t,
+            stop_reason=sim.stop_reason,
+            wall_s=time.perf_counter() - wall0,
+        )
+        if pilot.waved_off:
+            r["success"] = False
+            r["safe"] = False
+        return r
+
+    return run_with_sinks(sim, cfg.max_time, result)
+
+
+THESIS_TABLE_7_1 = {  # dt_pf: (v_norm m/s, v_par m/s, s_e cm, alpha_e deg)
+    0.0: (0.3944, 0.1484, 4.9745, 1.6480), 0.5: (0.4097, 0.2755, 4.4126, 4.2442),
+    1.0: (0.3546, 0.3835, 3.1684, 5.7206), 1.5: (0.2834, 0.2987, 2.6547, 5.5568),
+    2.0: (0.1960, 0.0946, 1.5934, 6.0106), 2.5: (0.2685, 0.0952, 1.6179, 4.2852),
+    3.0: (0.3794, 0.0801, 2.3675, 2.9388), 3.5: (0.4222, 0.2239, 0.8984, 7.6036),
+    4.0: (0.4101, 0.3963, 1.3960, 9.4012), 4.5: (0.3477, 0.2442, 1.8942, 7.3583),
+    5.0: (0.2410, 0.0457, 2.6257, 3.6921), 5.5: (0.2404, 0.0127, 3.7496, 2.0991),
+    6.0: (0.3105, 0.0901, 3.6737, 2.0765), 6.5: (0.3664, 0.2356, 2.0035, 2.2778),
+}
+METRICS = ("v_norm", "v_par", "s_e", "alpha_e_deg")
+
+
+def _sweep_one(args) -> dict:
+    dt_pf, base = args
+    from dataclasses import replace
+
+    r = land(replace(base, dt_pf=dt_pf))
+    v, p, s, a = THESIS_TABLE_7_1[dt_pf]
+    r["thesis"] = {"v_norm": v, "v_par": p, "s_e": s / 100.0, "alpha_e_deg": a}
+    return r
+
+
+def sweep(base: LandingConfig | None = None, workers: int = 1, progress=None) -> dict:
+    """The 14 landings of Table 7.1 (dt_pf = 0, 0.5, ..., 6.5)."""
+    base = base or LandingConfig()
+    jobs = [(dt, base) for dt in sorted(THESIS_TABLE_7_1)]
+    rows = []
+    if workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers) as ex:
+            for r in ex.map(_sweep_one, jobs):
+                rows.append(r)
+                if progress:
+                    progress(len(rows), len(jobs))
+    else:
+        for j in jobs:
+            rows.append(_sweep_one(j))
+            if progress:
+                progress(len(rows), len(jobs))
+
+    def worst(key, src):
+        vals = [src(r)[key] for r in rows if src(r).get(key) is not None]
+        return max(vals) if len(vals) == len(rows) else None
+
+    return {
+        "rows": rows,
+        "worst": {k: worst(k, lambda r: r) for k in METRICS},
+        "thesis_worst": {k: worst(k, lambda r: r["thesis"]) for k in METRICS},
+        "all_success": all(r["success"] for r in rows),
+        "all_safe": all(r["safe"] for r in rows),
+        "planner": base.planner,
+    }
