@@ -53,7 +53,7 @@
       <!-- hull (visual): the deck sits at the stern of a grey ship -->
       <geom name="hull" type="box" size="9 2.7 1.4" pos="6.3 0 -1.5" rgba="0.45 0.47 0.5 1"
             contype="0" conaffinity="0"/>
-      <geom name="hull_bow" type="box" size="1.9 1.9 1.4" pos="15.3 0 -1.5" euler="0 0 0.785"
+      <geom name="hull_bow" type="box" size="1.9 1.9 1.4" pos="15.3 0 -1.501" euler="0 0 0.785"
             rgba="0.45 0.47 0.5 1" contype="0" conaffinity="0"/>
       <geom name="hangar" type="box" size="1.6 2.2 1.2" pos="4.2 0 1.1" rgba="0.75 0.77 0.8 1"
             contype="0" conaffinity="0"/>

@@ -4,7 +4,11 @@ The physics-free parts (params, rotor, dynamics, trim, control, mpc, deck) never
 mujoco; `heli_mj.frames` is the one module that knows both MuJoCo's and the thesis's frames.
 """
 
+import os
 from pathlib import Path
+
+# offscreen rendering on headless machines: EGL unless the user chose a GL backend
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
 

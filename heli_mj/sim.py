@@ -12,9 +12,9 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
-from heli_mj import frames
 from heli_mj.deck import DeckMotion, DeckState
-from heli_mj.dynamics import drag_force
+from heli_mj.dynamics import drag_force, rotation
+from heli_mj.geometry import SKID_CORNERS
 from heli_mj.scene import Scene
 
 
@@ -144,6 +144,8 @@ class Simulation:
             sc.apply_rotor(u)
         wind = np.zeros(3) if self.wind is None else np.asarray(self.wind.velocity(t))
         sc.apply_external_force(drag_force(sc.params, x[3:6], wind) if self.wind else None)
+        hq, dq = d.qpos[sc.heli_qadr:sc.heli_qadr + 7], d.qpos[sc.deck_qadr:sc.deck_qadr + 7]
+        self._poses = (hq[0:3].copy(), hq[3:7].copy(), dq[0:3].copy(), dq[3:7].copy())
         mujoco.mj_step2(m, d)
         self.k += 1
         rec = self._record(t, x, ds, wind)
@@ -157,20 +159,15 @@ class Simulation:
 
     def _record(self, t, x, ds, wind) -> StepRecord:
         sc = self.scene
-        d = sc.data
         forces: dict[str, float] = {}
         contacts = sc.heli_deck_contacts()
         for gid, _p, fn, _dist in contacts:
             name = sc.model.geom(gid).name
             forces[name] = forces.get(name, 0.0) + fn
-        # lowest skid point above the deck plane (rec is the state before this step)
-        R = frames.rot_to_ned(frames.quat_to_rot(d.qpos[sc.heli_qadr + 3:sc.heli_qadr + 7]))
+        # lowest skid corner above the deck plane, along its normal (state before the step)
+        R = rotation(x[6:9])
         n_up = ds.normal_up
-        h = np.inf
-        for sx in (-0.35, 0.35):
-            for sy in (-0.22, 0.22):
-                p = x[0:3] + R @ np.array([sx, sy, -sc.skid_bottom_z])
-                h = min(h, float(n_up @ (ds.position - p)) * -1.0)
+        h = float(np.min((x[0:3] - ds.position) @ n_up + SKID_CORNERS @ (R.T @ n_up)))
         plan_t, plan = (None, None)
         if self._plan is not None:
             plan_t, plan = self._plan
@@ -178,10 +175,8 @@ class Simulation:
         return StepRecord(
             t=t, x=x, u=self.u.copy(), ref=self.pilot.reference(), deck=ds,
             phase=self.pilot.phase,
-            heli_pos_mj=d.qpos[sc.heli_qadr:sc.heli_qadr + 3].copy(),
-            heli_quat_mj=d.qpos[sc.heli_qadr + 3:sc.heli_qadr + 7].copy(),
-            deck_pos_mj=d.qpos[sc.deck_qadr:sc.deck_qadr + 3].copy(),
-            deck_quat_mj=d.qpos[sc.deck_qadr + 3:sc.deck_qadr + 7].copy(),
+            heli_pos_mj=self._poses[0], heli_quat_mj=self._poses[1],
+            deck_pos_mj=self._poses[2], deck_quat_mj=self._poses[3],
             height_above_deck=h, skid_forces=forces, wind_ned=wind,
             plan=plan, plan_t=plan_t,
         )

@@ -49,7 +49,8 @@ class FirstContact:
 
 
 class Recorder:
-    """Keeps every step's MuJoCo poses (from the simulation's own MjData)."""
+    """Keeps every step's MuJoCo poses, rebuilt from the thesis state and the deck state the
+    step describes (an independent path through the frame boundary)."""
 
     def __init__(self):
         self.t, self.heli_qpos, self.deck_qpos, self.x = [], [], [], []
@@ -59,10 +60,12 @@ class Recorder:
         self.sim = sim
 
     def step(self, rec):
-        sc = self.sim.scene
+        from heli_mj import frames
+
         self.t.append(rec.t)
-        self.heli_qpos.append(sc.data.qpos[sc.heli_qadr:sc.heli_qadr + 7].copy())
-        self.deck_qpos.append(sc.data.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy())
+        self.heli_qpos.append(frames.state_to_mj(rec.x)[0])
+        self.deck_qpos.append(np.concatenate([frames.vec_to_mj(rec.deck.position),
+                                              frames.euler_to_quat(rec.deck.euler)]))
         self.x.append(rec.x.copy())
 
     def finish(self, result):

@@ -89,8 +89,9 @@ def test_tf_follows_the_simulated_trajectory(logged):
         assert m["parent_frame_id"] == "world"
         seen[m["child_frame_id"]] += 1
         tr, ro = m["translation"], m["rotation"]
-        np.testing.assert_allclose([tr["x"], tr["y"], tr["z"]], q[0:3], atol=1e-12)
-        np.testing.assert_allclose([ro["w"], ro["x"], ro["y"], ro["z"]], q[3:7], atol=1e-12)
+        np.testing.assert_allclose([tr["x"], tr["y"], tr["z"]], q[0:3], atol=1e-9)
+        qq = np.array([ro["w"], ro["x"], ro["y"], ro["z"]])
+        assert abs(abs(qq @ q[3:7]) - 1.0) < 1e-9  # same rotation (q and -q)
         assert m["timestamp"]["sec"] * 10**9 + m["timestamp"]["nsec"] == t_ns
     assert seen["helicopter"] == seen["deck"] > 150
     # the helicopter really moved (dropped onto the deck)
