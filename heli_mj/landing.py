@@ -38,9 +38,13 @@ class LandingConfig:
     # most nearly level (beyond the thesis: a landing-period choice; see README)
     timing: str = "quiescent"
     window_s: float = 7.0
+    # plan reconstruction (6.2.1): "foh" is the thesis's first-order hold; "hermite" also uses
+    # the planned velocities, removing the 10 Hz ripple FOH puts in the acceleration reference
+    reference_hold: str = "hermite"
     replan_hz: float = 10.0  # receding-horizon replanning rate
     replan_stop_s: float = 1.0  # no replanning in the last second before t_m
-    cut_time: float = 0.5  # collective ramp-down after touchdown (s)
+    cut_time: float = 0.3  # collective ramp-down after touchdown (s)
+    cut_drop: float = 0.6  # at touchdown the collective drops at once to this share, then ramps
     max_time: float = 40.0  # give up (simulated seconds)
     timestep: float = 0.001
     control_every: int = 1
@@ -66,6 +70,7 @@ class LandingPilot:
         self.trim = trim(params)
         self.phase = "approach"
         self.plan: Plan | None = None
+        self.plans: list = []  # (phase, t, positions) of every adopted plan
         self.ref_fn = None
         self.qp_solves = 0
         self.qp_failures = 0
@@ -85,7 +90,8 @@ class LandingPilot:
     # -- planning ---------------------------------------------------------------------
     def _adopt(self, plan: Plan, t: float) -> None:
         self.plan = plan
-        self.ref_fn = plan.reference()
+        self.plans.append((self.phase, plan.t.copy(), plan.x[:, 0:3].copy()))
+        self.ref_fn = plan.reference(hold=self.cfg.reference_hold)
         if self._sim is not None:
             self._sim.publish_plan(plan.t, plan.x[:, 0:3])
 
@@ -149,9 +155,9 @@ class LandingPilot:
         if not plan.ok:
             self._wave_off(t, plan.reason)
             return
+        self.phase = "touchdown"
         self._adopt(plan, t)
         self.t_m = plan.t_end
-        self.phase = "touchdown"
         self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
         if self._sim is not None:
             self._sim.emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
@@ -183,7 +189,7 @@ class LandingPilot:
         if self.phase == "settle":
             # 7.1 has no after-touchdown; here the collective is ramped down, disc level,
             # tail rotor balancing the reaction torque (no spin on the deck)
-            s = max(0.0, 1.0 - (t - self.t_touchdown) / cfg.cut_time)
+            s = cfg.cut_drop * max(0.0, 1.0 - (t - self.t_touchdown) / cfg.cut_time)
             if self._u_at_touchdown is None:
                 self._u_at_touchdown = self.cascade.last_T_M
             T_M = s * self._u_at_touchdown
@@ -221,6 +227,17 @@ def land(
     wind=None,
 ) -> dict:
     """Fly one landing; returns the verdict dict (never raises on an infeasible plan)."""
+    return fly(cfg, params, deck, sinks, wind)[0]
+
+
+def fly(
+    cfg: LandingConfig | None = None,
+    params: HeliParams | None = None,
+    deck: DeckMotion | None = None,
+    sinks: list | None = None,
+    wind=None,
+) -> tuple[dict, LandingPilot]:
+    """`land`, also returning the pilot (its plans, for plots)."""
     cfg = cfg or LandingConfig()
     if cfg.planner not in PLANNERS:
         from heli_mj import HeliMjError
@@ -271,7 +288,23 @@ def land(
             r["safe"] = False
         return r
 
-    return run_with_sinks(sim, cfg.max_time, result)
+    return run_with_sinks(sim, cfg.max_time, result), pilot
+
+
+def plan_for_plot(pilot: LandingPilot):
+    """The approach plan followed by the last touchdown plan, as (t, positions)."""
+    segs = []
+    last_td = None
+    for phase, t, p in pilot.plans:
+        if phase == "approach":
+            segs.append((t, p))
+        else:
+            last_td = (t, p)
+    if last_td is not None:
+        segs.append(last_td)
+    if not segs:
+        return None
+    return np.concatenate([s[0] for s in segs]), np.concatenate([s[1] for s in segs])
 
 
 THESIS_TABLE_7_1 = {  # dt_pf: (v_norm m/s, v_par m/s, s_e cm, alpha_e deg)

@@ -1,0 +1,200 @@
+"""`heli-mj land` (the main job) and `heli-mj sweep` (Table 7.1)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from heli_mj import HeliMjError
+
+
+def progress_bar(label: str):
+    """A one-line progress bar on a terminal; silent when stderr is not a terminal."""
+    if not sys.stderr.isatty():
+        return None
+    t0 = time.time()
+
+    def show(done: int, total: int) -> None:
+        w = 30
+        k = int(w * done / max(total, 1))
+        eta = (time.time() - t0) / max(done, 1) * (total - done)
+        sys.stderr.write(f"\r{label} [{'#' * k}{'.' * (w - k)}] {done}/{total}  eta {eta:4.0f} s")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return show
+
+
+def _size(s: str) -> tuple[int, int]:
+    import argparse
+
+    try:
+        w, h = (int(v) for v in s.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size must be WxH like 640x480, got {s!r}") from None
+    if w % 16 or h % 16 or not (64 <= w <= 1920 and 64 <= h <= 1088):
+        raise argparse.ArgumentTypeError(
+            f"--size {s}: width and height must be multiples of 16, 64..1920 x 64..1088")
+    return w, h
+
+
+def _writable_dir(path: Path) -> Path:
+    """Create the output folder and prove it is writable before anything is simulated."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".heli_mj_write_test_{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise HeliMjError(f"output folder {path} is not writable: {e.strerror}") from None
+    return path
+
+
+def _landing_config(args):
+    from heli_mj.landing import LandingConfig
+
+    cfg = LandingConfig(dt_pf=args.dt_pf, start=tuple(args.start), planner=args.planner,
+                        timing=args.timing, seed=args.seed)
+    return cfg
+
+
+def _verdict_lines(r: dict) -> str:
+    if r.get("waved_off"):
+        return f"WAVED OFF: {r.get('wave_off_reason')}"
+    if not r.get("touched_down"):
+        return "NO TOUCHDOWN" + (" (crash)" if r.get("crash") else "")
+    flags = [k for k in ("crash", "tail_strike", "tipped_over", "slide") if r.get(k)]
+    if r.get("bounces"):
+        flags.append(f"{r['bounces']} bounce(s)")
+    verdict = "SAFE" if r["safe"] else ("SUCCESS (not safe)" if r["success"] else "FAILED")
+    return (
+        f"{verdict}: touchdown at t = {r['t_touchdown']:.2f} s, v_norm {r['v_norm']:.3f} m/s, "
+        f"v_par {r['v_par']:.3f} m/s, s_e {100 * r['s_e']:.2f} cm, alpha_e "
+        f"{r['alpha_e_deg']:.2f} deg (thesis limits 0.47, 0.4, 20, 10)"
+        + (f"; events: {', '.join(flags)}" if flags else "")
+    )
+
+
+def cmd_land(args) -> int:
+    from heli_mj.landing import fly, plan_for_plot
+
+    deck = wind = None
+    if args.replay:
+        from heli_mj.campaign import load_row
+
+        cfg, deck, wind = load_row(args.replay)
+    else:
+        cfg = _landing_config(args)
+    out = _writable_dir(Path(args.out))
+    sinks = []
+    trace = None
+    paths = {}
+    if not args.no_video:
+        from heli_mj.sinks.video import VideoSink
+
+        paths["video"] = out / "landing.mp4"
+        sinks.append(VideoSink(paths["video"], fps=args.fps, size=args.size, view=args.view,
+                               shadows=not args.no_shadows))
+    if not args.no_mcap:
+        from heli_mj.sinks.mcap_sink import McapSink
+
+        paths["mcap"] = out / "landing.mcap"
+        sinks.append(McapSink(paths["mcap"], rate_hz=args.log_rate))
+    if not args.no_plot:
+        from heli_mj.plots import TraceSink
+
+        trace = TraceSink()
+        paths["plot"] = out / "landing.png"
+        sinks.append(trace)
+
+    def on_term(signum, frame):  # SIGTERM ends the run like Ctrl-C: sinks are closed
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, on_term)
+    try:
+        r, pilot = fly(cfg, deck=deck, sinks=sinks, wind=wind)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    if trace is not None:
+        from heli_mj.plots import plot_run
+
+        plot_run(trace, paths["plot"], plan=plan_for_plot(pilot))
+    r["files"] = {k: str(v) for k, v in paths.items()}
+    args._emit(args, r, _verdict_lines(r) + "".join(
+        f"\n  {k}: {v}" for k, v in r["files"].items()))
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from heli_mj.landing import LandingConfig, sweep
+
+    base = LandingConfig(planner=args.planner, timing=args.timing)
+    r = sweep(base, workers=args.workers, progress=progress_bar("sweep"))
+    w, tw = r["worst"], r["thesis_worst"]
+    lines = ["dt_pf  verdict   v_norm  v_par   s_e(cm) alpha_e  | thesis v_norm v_par s_e alpha"]
+    for row in r["rows"]:
+        th = row["thesis"]
+        verdict = "safe" if row["safe"] else ("success" if row["success"] else "FAIL")
+
+        def f(v, scale=1.0):
+            return "   -  " if v is None else f"{v * scale:6.3f}"
+
+        lines.append(f"{row['dt_pf']:4.1f}   {verdict:8s} {f(row['v_norm'])}  {f(row['v_par'])} "
+                     f" {f(row['s_e'], 100)}  {f(row['alpha_e_deg'])}  |  {th['v_norm']:.3f} "
+                     f"{th['v_par']:.3f} {100 * th['s_e']:.2f} {th['alpha_e_deg']:.2f}")
+
+    def g(d, k, s=1.0):
+        return "-" if d[k] is None else f"{d[k] * s:.3f}"
+
+    lines.append(f"worst: v_norm {g(w, 'v_norm')} v_par {g(w, 'v_par')} s_e "
+                 f"{g(w, 's_e', 100)} cm alpha_e {g(w, 'alpha_e_deg')} deg   (thesis: "
+                 f"{tw['v_norm']:.3f} {tw['v_par']:.3f} {100 * tw['s_e']:.2f} cm "
+                 f"{tw['alpha_e_deg']:.2f} deg); all safe: {r['all_safe']}")
+    args._emit(args, r, "\n".join(lines))
+    return 0
+
+
+def add_commands(sub, add, finite, emit, params_fn) -> None:
+    from heli_mj.landing import DEFAULT_PLANNER, PLANNERS
+
+    def common(p):
+        p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER,
+                       help=f"MPC: solve once (thesis) or receding-horizon (default "
+                            f"{DEFAULT_PLANNER})")
+        p.add_argument("--timing", choices=["quiescent", "fixed"], default="quiescent",
+                       help="touchdown time: when the predicted deck is level, or the thesis's "
+                            "fixed 6 s after the hover")
+
+    p = add("land", cmd_land, "fly one landing: video, MCAP log, plot and the verdict")
+    p.add_argument("--dt-pf", type=finite("--dt-pf", -1000.0, 1000.0), default=0.0,
+                   help="deck phase of eq. 6.1 (s)")
+    p.add_argument("--start", nargs=3, type=finite("--start", -100.0, 100.0),
+                   default=[3.0, 3.0, -8.0], metavar=("X", "Y", "Z"),
+                   help="start, NED metres relative to the deck's mean position")
+    common(p)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=".", help="folder for landing.mp4/.mcap/.png")
+    p.add_argument("--fps", type=finite("--fps", 0.0, 120.0, open_lo=True), default=30.0)
+    p.add_argument("--size", type=_size, default=(640, 480), help="video WxH (default 640x480)")
+    p.add_argument("--view", choices=["chase", "wide", "both"], default="chase")
+    p.add_argument("--no-shadows", action="store_true")
+    p.add_argument("--log-rate", type=finite("--log-rate", 0.0, 1000.0, open_lo=True),
+                   default=100.0, help="MCAP message rate (Hz)")
+    p.add_argument("--no-video", action="store_true")
+    p.add_argument("--no-mcap", action="store_true")
+    p.add_argument("--no-plot", action="store_true")
+    p.add_argument("--replay", metavar="FILE:ROW", help="re-fly a campaign row exactly")
+    p.set_defaults(_emit=emit)
+    p = add("sweep", cmd_sweep, "the 14 landings of Table 7.1")
+    common(p)
+    p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    p.set_defaults(_emit=emit)
+    try:
+        from heli_mj.campaign import add_campaign_command
+    except ImportError:
+        return
+    add_campaign_command(sub, add, finite, emit, params_fn)
