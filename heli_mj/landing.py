@@ -21,7 +21,7 @@ from heli_mj.touchdown import TouchdownConfig, TouchdownJudge
 from heli_mj.trim import trim
 
 PLANNERS = ("once", "receding")
-DEFAULT_PLANNER = "receding"
+DEFAULT_PLANNER = "once"
 
 
 @dataclass(frozen=True)

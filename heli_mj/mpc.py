@@ -179,7 +179,7 @@ class MPCConfig:
     relinearize: int = 1
     # Beyond eq. 6.16: the margin also grows with the time to go, delta >= funnel_rate *
     # (t_m - t_k) capped at funnel_max, so the deck cannot be met early (0: thesis's margin)
-    funnel_rate: float = 0.15
+    funnel_rate: float = 0.10
     funnel_max: float = 0.5
     # PIQP (interior point) by default: with the clearance rows OSQP hits its iteration limit
     # on most deck phases (README, "Deviations"); "osqp" remains a setting

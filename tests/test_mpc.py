@@ -72,8 +72,8 @@ def test_margin_eq_6_16(planner):
     t = np.array([0.0, 5.4, 5.5, 6.0])
     thesis = mpc.TrajectoryPlanner(config=mpc.MPCConfig(funnel_rate=0.0))
     np.testing.assert_allclose(thesis.margin(t, 6.0), [0.1, 0.1, 0.0, 0.0])
-    # the funnel: delta >= 0.15 (t_m - t) capped at 0.5 m
-    np.testing.assert_allclose(planner.margin(t, 6.0), [0.5, 0.1, 0.075, 0.0])
+    # the funnel: delta >= 0.1 (t_m - t) capped at 0.5 m
+    np.testing.assert_allclose(planner.margin(t, 6.0), [0.5, 0.1, 0.05, 0.0])
 
 
 @pytest.mark.parametrize("dt_pf", [0.0, 1.5, 3.0])

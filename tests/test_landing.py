@@ -1,0 +1,73 @@
+"""Landing on the moving deck (thesis ch. 6-7): strategy, planner modes, verdicts."""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import pytest
+
+from heli_mj.landing import LandingConfig, land
+
+KEYS = {"success", "safe", "waved_off", "v_norm", "v_par", "s_e", "alpha_e_deg", "t_touchdown",
+        "bounces", "tail_strike", "tipped_over", "slide", "planner", "qp_solves"}
+
+
+@pytest.fixture(scope="module")
+def default_landing():
+    return land(LandingConfig(dt_pf=0.0))
+
+
+def test_default_landing_at_dt_pf_0_is_safe(default_landing):
+    r = default_landing
+    assert KEYS <= set(r)
+    assert r["safe"] and r["success"] and not r["waved_off"]
+    # better than the thesis's worst row of Table 7.1
+    assert r["v_norm"] < 0.42 and r["v_par"] < 0.40 and r["s_e"] < 0.05
+    assert r["alpha_e_deg"] < 9.4
+    assert r["settled_force_ratio"] == pytest.approx(1.0, abs=0.05)  # resting on its skids
+
+
+def test_other_start_and_deck_phase():
+    r = land(LandingConfig(dt_pf=1.3, start=(-4.0, 2.0, -6.0)))
+    assert r["safe"], r
+
+
+def test_receding_planner_lands():
+    r = land(LandingConfig(dt_pf=2.0, planner="receding"))
+    assert r["success"] and r["qp_solves"] > 10
+
+
+def test_impossible_request_is_waved_off_not_an_exception():
+    cfg = LandingConfig(touchdown_s=0.3, timing="fixed", max_time=25.0)
+    cfg = replace(cfg, approach_s=0.3)
+    r = land(cfg)
+    assert r["waved_off"] and not r["success"] and not r["safe"]
+    assert r["touched_down"] is False
+    assert "infeasible" in r["wave_off_reason"] or "waved off" in r["wave_off_reason"]
+
+
+def test_sinks_change_no_number(default_landing, tmp_path):
+    from heli_mj.plots import TraceSink
+    from heli_mj.sinks.mcap_sink import McapSink
+
+    r = land(LandingConfig(dt_pf=0.0), sinks=[McapSink(tmp_path / "x.mcap"), TraceSink()])
+    for k, v in default_landing.items():
+        if k not in ("wall_s", "qp_wall_s"):
+            assert r[k] == v, k
+
+
+def test_cli_land_json_and_bad_values(tmp_path):
+    cmd = [sys.executable, "-m", "heli_mj.cli", "land", "--json", "--no-video", "--no-plot",
+           "--out", str(tmp_path), "--dt-pf", "2.5"]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    assert KEYS <= set(r) and r["safe"]
+    assert (tmp_path / "landing.mcap").stat().st_size > 0
+    for bad in (["--planner", "twice"], ["--start", "1", "2"], ["--size", "641x480"],
+                ["--dt-pf", "inf"], ["--out", "/proc/heli_mj_cannot_write"]):
+        p = subprocess.run([sys.executable, "-m", "heli_mj.cli", "land", *bad],
+                           capture_output=True, text=True)
+        assert p.returncode == 2, bad
+        assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, bad
