@@ -6,13 +6,14 @@ so sea-state models plug in without touching the loop.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol
 
 import numpy as np
 
-from heli_mj.dynamics import cross, psi_inverse, rotation
+from heli_mj.dynamics import cross, rotation
 
 
 @dataclass(frozen=True)
@@ -34,11 +35,15 @@ class DeckState:
     @cached_property
     def normal_up(self) -> np.ndarray:
         """N_pf = R(Theta_pf) (0, 0, -1): the deck normal pointing up (sec. 6.2.2)."""
-        return self.R @ np.array([0.0, 0.0, -1.0])
+        return -self.R[:, 2]
 
     @cached_property
     def omega_body(self) -> np.ndarray:
-        return psi_inverse(self.euler) @ self.euler_rate
+        """Psi^-1(Theta) Theta_dot (eq. 2.18), written out."""
+        phi, theta, _ = self.euler.tolist()
+        dphi, dth, dpsi = self.euler_rate.tolist()
+        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        return np.array([dphi - dpsi * st, dth * cf + dpsi * sf * ct, -dth * sf + dpsi * cf * ct])
 
     @cached_property
     def omega_world(self) -> np.ndarray:
@@ -47,10 +52,10 @@ class DeckState:
     @cached_property
     def alpha_world(self) -> np.ndarray:
         """Angular acceleration in NED: d/dt of sum(rate_i * e_i) for the ZYX axes."""
-        phi, theta, psi = self.euler
-        dphi, dth, dpsi = self.euler_rate
-        ddphi, ddth, ddpsi = self.euler_acc
-        cps, sps, cth, sth = np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta)
+        phi, theta, psi = self.euler.tolist()
+        dphi, dth, dpsi = self.euler_rate.tolist()
+        ddphi, ddth, ddpsi = self.euler_acc.tolist()
+        cps, sps, cth, sth = math.cos(psi), math.sin(psi), math.cos(theta), math.sin(theta)
         e_phi = np.array([cps * cth, sps * cth, -sth])
         e_th = np.array([-sps, cps, 0.0])
         e_psi = np.array([0.0, 0.0, 1.0])
@@ -85,20 +90,24 @@ class SinusoidDeck:
     scale: float = 1.0
     mean_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_As", self.scale * np.asarray(self.amp_position, dtype=float))
+        object.__setattr__(self, "_Ae", self.scale * np.asarray(self.amp_euler, dtype=float))
+        object.__setattr__(self, "_mean", np.asarray(self.mean_position, dtype=float))
+
     def state(self, t: float) -> DeckState:
         w = self.omega
         ph = w * (t - self.dt_pf)
-        s, c = np.sin(ph), np.cos(ph)
-        As = self.scale * np.asarray(self.amp_position)
-        Ae = self.scale * np.asarray(self.amp_euler)
+        s, c = math.sin(ph), math.cos(ph)
+        As, Ae = self._As, self._Ae
         return DeckState(
             t=float(t),
-            position=np.asarray(self.mean_position) + As * s,
+            position=self._mean + As * s,
             euler=Ae * s,
-            velocity=As * w * c,
-            euler_rate=Ae * w * c,
-            acceleration=-As * w * w * s,
-            euler_acc=-Ae * w * w * s,
+            velocity=As * (w * c),
+            euler_rate=Ae * (w * c),
+            acceleration=As * (-w * w * s),
+            euler_acc=Ae * (-w * w * s),
         )
 
     def amplitude_bound(self) -> np.ndarray:

@@ -224,10 +224,16 @@ class Reference:
         )
         object.__setattr__(self, "_table", table)
         object.__setattr__(self, "_dt", float(self.t[1] - self.t[0]))
+        object.__setattr__(self, "_t0", float(self.t[0]))
 
     def sample(self, t) -> np.ndarray:
         """(..., 15): position, velocity, acceleration, euler, euler_rate at t."""
         tab = self._table
+        if isinstance(t, float):  # scalar fast path (called every control step)
+            s = min(max((t - self._t0) / self._dt, 0.0), len(tab) - 1.0)
+            i = min(int(s), len(tab) - 2)
+            f = s - i
+            return tab[i] * (1.0 - f) + tab[i + 1] * f
         s = (np.asarray(t, dtype=float) - self.t[0]) / self._dt
         s = np.clip(s, 0.0, len(self.t) - 1.0)
         i = np.minimum(s.astype(int), len(self.t) - 2)
@@ -970,7 +976,7 @@ def standard_problem(dt_pf: float = 0.0) -> tuple[np.ndarray, float, float, Deck
     return x0, 0.0, 6.0, SinusoidDeck(dt_pf=dt_pf)
 
 
-def bench_qp(repeats: int = 15, dt_pf: float = 0.0, solver: str = "osqp", seed: int = 0) -> dict:
+def bench_qp(repeats: int = 15, dt_pf: float = 0.0, solver: str = "piqp", seed: int = 0) -> dict:
     """Median wall times (ms) of the standard touchdown problem (horizon 60, `standard_problem`).
 
     qp_cold_ms: a whole planner call (deck sampling, QP, check) without warm start, QP

@@ -279,14 +279,18 @@ def gust_response(
         tt[k] = rec.t
         dev[k] = np.linalg.norm(rec.x[0:3] - origin)
     after = tt >= t0
-    big = np.nonzero(after & (dev > 0.05))[0]
-    time_to_5cm = float(tt[big[-1]] - t0) if len(big) else 0.0
+    def time_to(tol):  # time after the gust's start until the deviation stays below tol
+        out = np.nonzero(after & (dev > tol))[0]
+        return float(tt[out[-1]] - t0) if len(out) else 0.0
+
     return {
         "kind": kind,
         "amplitude": amplitude,
         "t_gust": t0,
         "max_deviation": float(dev.max()),
         "final_offset": float(dev[-1]),
-        "time_to_5cm": time_to_5cm,
+        "time_to_5cm": time_to(0.05),
+        "time_to_1cm": time_to(0.01),
+        "time_to_1mm": time_to(0.001),
         "duration": duration,
     }

@@ -56,8 +56,11 @@ class AttitudeController:
     def equilibrium(self, T_M: float) -> np.ndarray:
         if not self.schedule_trim:
             return self.u0_mg
-        g = self._tm_grid
-        return np.array([np.interp(T_M, g, self._u0_grid[:, i]) for i in range(3)])
+        g = self._tm_grid  # uniform grid: linear interpolation by index (hot loop)
+        s = min(max((T_M - g[0]) / (g[1] - g[0]), 0.0), len(g) - 1.0)
+        i = min(int(s), len(g) - 2)
+        f = s - i
+        return self._u0_grid[i] * (1.0 - f) + self._u0_grid[i + 1] * f
 
     def __call__(
         self,

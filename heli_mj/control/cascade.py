@@ -100,7 +100,8 @@ class CascadeController:
         if self.config.tilt_compensation:
             c = np.cos(x[6]) * np.cos(x[7])
             T_M = T_M * self._cos_trim / max(c, 0.5)
-        T_M = float(np.clip(T_M, *self.config.T_M_limits))
+        lo, hi = self.config.T_M_limits
+        T_M = min(max(float(T_M), lo), hi)
         euler_ref = u_tr[1:4].copy()
         if yaw_ref is not None:  # beyond the thesis: the plan's yaw (translation cannot set it)
             euler_ref[2] += yaw_ref - self.translational.u0[3]

@@ -52,8 +52,10 @@ class TranslationalController:
     def __call__(self, x, pos_ref, vel_ref, acc_ref, dt: float) -> np.ndarray:
         e = x[0:3] - pos_ref  # eq. 4.31
         if not self.freeze_integral:
-            self.integral = np.clip(
-                self.integral + e * dt, -self.integral_limit, self.integral_limit
-            )
+            i = self.integral + e * dt
+            lim = self.integral_limit
+            if abs(i[0]) > lim or abs(i[1]) > lim or abs(i[2]) > lim:
+                i = np.clip(i, -lim, lim)
+            self.integral = i
         S = np.concatenate([self.integral, e, x[3:6] - vel_ref])
         return self.u0 + self.L_ff @ acc_ref - self.L @ S  # eq. 4.40

@@ -1,0 +1,135 @@
+#!/usr/bin/env python
+"""heli_mj benchmark: prints one JSON object of measured figures (no test asserts a time).
+
+Every ratio is measured within this one run (the machines are shared and noisy).
+  python tools/bench.py                 # all sections
+  python tools/bench.py --sections loop qp
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def _rate(fn, seconds: float = 1.5) -> float:
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        fn()
+        n += 1
+    return n / (time.perf_counter() - t0)
+
+
+def bench_loop() -> dict:
+    """Bare mj_step of the scene vs the closed loop (deck, state, cascade every step)."""
+    import mujoco
+
+    from heli_mj import scenarios as S
+    from heli_mj.control.cascade import CascadeController
+    from heli_mj.params import HeliParams
+    from heli_mj.scene import Scene
+
+    p = HeliParams()
+    sc = Scene(p)
+    x0 = S._hover_x0(p, np.array([0.0, 0.0, -5.0]))
+    sc.set_heli_state(x0)
+    mujoco.mj_forward(sc.model, sc.data)
+    m, d = sc.model, sc.data
+
+    def bare_block():
+        for _ in range(1000):
+            mujoco.mj_step(m, d)
+
+    def fresh_sim():
+        cas = CascadeController(p, 0.001)
+        o = x0[0:3]
+        pilot = S.TrajectoryPilot(cas, lambda t: (o, np.zeros(3), np.zeros(3)))
+        return S._make_sim(p, pilot, x0, 0.001)
+
+    sim = fresh_sim()
+
+    def loop_block():
+        for _ in range(1000):
+            sim.step()
+
+    bare = _rate(bare_block) * 1000
+    loop = _rate(loop_block) * 1000
+    return {"bare_steps_per_s": bare, "closed_loop_steps_per_s": loop,
+            "closed_loop_ratio": loop / bare, "closed_loop_target_ratio": 0.30}
+
+
+def bench_qp() -> dict:
+    from heli_mj.mpc import bench_qp as b
+
+    r = b()
+    return {k: r[k] for k in r if k.startswith("qp_") or k in ("max_violation", "all_ok")}
+
+
+def bench_landing() -> dict:
+    from heli_mj.landing import LandingConfig, land
+
+    t0 = time.perf_counter()
+    r = land(LandingConfig())
+    wall = time.perf_counter() - t0
+    return {"landing_sim_s": r["t_end"], "landing_wall_s": wall,
+            "landing_realtime_factor": r["t_end"] / wall, "landing_qp_wall_s": r["qp_wall_s"]}
+
+
+def bench_render() -> dict:
+    from heli_mj.sinks.video import bench_render as b
+
+    r = b()
+    r.update({f"{k}_no_shadows": v for k, v in b(shadows=False).items()})
+    return r
+
+
+def bench_video_landing() -> dict:
+    import tempfile
+    from pathlib import Path
+
+    from heli_mj.landing import LandingConfig, land
+    from heli_mj.sinks.video import VideoSink
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = {}
+        for shadows in (True, False):
+            t0 = time.perf_counter()
+            r = land(LandingConfig(), sinks=[VideoSink(Path(tmp) / "v.mp4", fps=30,
+                                                       size=(640, 480), shadows=shadows)])
+            wall = time.perf_counter() - t0
+            key = "video_landing_realtime_factor" + ("" if shadows else "_no_shadows")
+            out[key] = r["t_end"] / wall
+    return out
+
+
+def bench_campaign() -> dict:
+    try:
+        from heli_mj.campaign import bench_campaign as b
+    except ImportError as e:
+        return {"campaign": f"unavailable: {e}"}
+    return b()
+
+
+SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing,
+            "render": bench_render, "video": bench_video_landing, "campaign": bench_campaign}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--sections", nargs="+", choices=list(SECTIONS), default=list(SECTIONS))
+    args = ap.parse_args()
+    out = {}
+    for name in args.sections:
+        t0 = time.perf_counter()
+        out.update(SECTIONS[name]())
+        print(f"[bench] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    print(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
