@@ -83,10 +83,12 @@ def cmd_land(args) -> int:
     from heli_mj.landing import fly, plan_for_plot
 
     deck = wind = None
-    if args.replay:
-        from heli_mj.campaign import load_row
+    params = args._params_fn(args)
+    if args.replay:  # the row's own config, deck, gust and helicopter parameters
+        from heli_mj.campaign import load_input
 
-        cfg, deck, wind = load_row(args.replay)
+        inp = load_input(args.replay)
+        cfg, deck, wind, params = inp.cfg, inp.deck, inp.wind, inp.params
     else:
         cfg = _landing_config(args)
     out = _writable_dir(Path(args.out))
@@ -116,7 +118,7 @@ def cmd_land(args) -> int:
 
     old = signal.signal(signal.SIGTERM, on_term)
     try:
-        r, pilot = fly(cfg, deck=deck, sinks=sinks, wind=wind)
+        r, pilot = fly(cfg, params, deck=deck, sinks=sinks, wind=wind)
     finally:
         signal.signal(signal.SIGTERM, old)
     if trace is not None:
@@ -188,7 +190,7 @@ def add_commands(sub, add, finite, emit, params_fn) -> None:
     p.add_argument("--no-mcap", action="store_true")
     p.add_argument("--no-plot", action="store_true")
     p.add_argument("--replay", metavar="FILE:ROW", help="re-fly a campaign row exactly")
-    p.set_defaults(_emit=emit)
+    p.set_defaults(_emit=emit, _params_fn=params_fn)
     p = add("sweep", cmd_sweep, "the 14 landings of Table 7.1")
     common(p)
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))

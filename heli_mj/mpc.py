@@ -73,6 +73,29 @@ def _rotation_jacobian(euler: np.ndarray) -> np.ndarray:
     return np.stack([Rz @ Ry @ dRx, Rz @ dRy @ Rx, dRz @ Ry @ Rx])
 
 
+def _rotation_batch(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """R(Theta_k) and dR/dTheta_i for a batch of Euler angles E (K, 3), vectorised."""
+    K = len(E)
+    cf, sf = np.cos(E[:, 0]), np.sin(E[:, 0])
+    ct, st = np.cos(E[:, 1]), np.sin(E[:, 1])
+    cp, sp_ = np.cos(E[:, 2]), np.sin(E[:, 2])
+    z, o = np.zeros(K), np.ones(K)
+
+    def mat(*rows):
+        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+    Rx = mat((o, z, z), (z, cf, -sf), (z, sf, cf))
+    Ry = mat((ct, z, st), (z, o, z), (-st, z, ct))
+    Rz = mat((cp, -sp_, z), (sp_, cp, z), (z, z, o))
+    dRx = mat((z, z, z), (z, -sf, -cf), (z, cf, -sf))
+    dRy = mat((-st, z, ct), (z, z, z), (-ct, z, -st))
+    dRz = mat((-sp_, -cp, z), (cp, -sp_, z), (z, z, z))
+    RzRy = Rz @ Ry
+    R = RzRy @ Rx
+    J = np.stack([RzRy @ dRx, Rz @ dRy @ Rx, dRz @ Ry @ Rx], axis=1)
+    return R, J
+
+
 # ----------------------------------------------------------------------------------------
 # discretization
 # ----------------------------------------------------------------------------------------
@@ -766,20 +789,20 @@ class TrajectoryPlanner:
                 w = np.clip((tk - tk[0]) / max(tk[-1] - tk[0], 1e-9), 0, 1)[:, None]
                 eul_deck = np.array([deck.state(float(t)).euler for t in tk])
                 eul_nom = (1 - w) * self.x_trim[EUL] + w * eul_deck
-            coef_l, const_l, bound_l = [], [], []
-            for k in ks:
-                Rk = dynamics.rotation(eul_nom[k])
-                J = _rotation_jacobian(eul_nom[k])  # d(R r)/dTheta = sum_i dR_i r
-                n = normals[k]
-                for r in pts:
-                    g = np.array([n @ (J[i] @ r) for i in range(3)])
-                    # n'(s + R r + g'(Theta - Theta_nom) - s_pf) >= delta
-                    coef_l.append(np.concatenate([n, g]))
-                    const_l.append(n @ (Rk @ r) - g @ eul_nom[k])
-                    bound_l.append(npad[k] + delta[k])
-            coef = np.array(coef_l)
-            const = np.array(const_l)
-            bound = np.array(bound_l)
+            # vectorised over samples k and points r:
+            # n'(s + R r + g'(Theta - Theta_nom) - s_pf) >= delta, g_i = n' dR/dTheta_i r
+            E = eul_nom[ks]
+            R, J = _rotation_batch(E)  # (K, 3, 3), (K, 3 [i], 3, 3)
+            n = normals[ks]  # (K, 3)
+            nR = np.einsum("ka,kab->kb", n, R)  # n' R
+            nJ = np.einsum("ka,kiab->kib", n, J)  # n' dR_i
+            g = np.einsum("kib,pb->kpi", nJ, pts)  # (K, P, 3)
+            nRr = nR @ pts.T  # (K, P)
+            K, P = len(ks), len(pts)
+            coef = np.concatenate([np.repeat(n[:, None, :], P, axis=1), g], axis=2).reshape(
+                K * P, 6)
+            const = (nRr - np.einsum("kpi,ki->kp", g, E)).reshape(K * P)
+            bound = np.repeat(npad[ks] + delta[ks], P)
             # scaled: s = s_trim + xi_s, Theta = Theta_trim + sx_eul xi_e
             lhs0 = coef[:, :3] @ self.x_trim[POS] + coef[:, 3:] @ self.x_trim[EUL] + const
             rhs = -(bound - lhs0)

@@ -10,6 +10,7 @@ which a positive T_T cancels the main rotor's reaction torque.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,16 @@ def rotor_wrench(params: HeliParams, u: np.ndarray) -> RotorWrench:
     m_main = reaction_torque(params, T_M) * n + params.K_beta * np.array([b, a, 0.0])
     f_tail = np.array([0.0, -T_T, 0.0])  # consistent sign, see module docstring
     return RotorWrench(f_main, m_main, f_tail)
+
+
+def rotor_wrench_floats(params: HeliParams, a: float, b: float, T_M: float, T_T: float):
+    """`rotor_wrench` with plain floats for the simulation loop (same eq. 4.47):
+    (main force xyz, main couple xyz, tail force y), body FRD."""
+    sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
+    nx, ny, nz = -sa * cb, sb, -ca * cb
+    Q = params.C_M * abs(T_M) ** 1.5 + params.D_M
+    K = params.K_beta
+    return (T_M * nx, T_M * ny, T_M * nz, Q * nx + K * b, Q * ny + K * a, Q * nz, -T_T)
 
 
 def body_wrench(params: HeliParams, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

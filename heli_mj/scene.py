@@ -6,6 +6,7 @@ MuJoCo's and the thesis's frames goes through `heli_mj.frames`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -15,7 +16,7 @@ from heli_mj import ASSETS_DIR, frames
 from heli_mj.deck import DeckState
 from heli_mj.dynamics import cross
 from heli_mj.params import HeliParams
-from heli_mj.rotor import rotor_wrench
+from heli_mj.rotor import rotor_wrench_floats
 
 ROTOR_ACTUATORS = ("main_fx", "main_fy", "main_fz", "main_mx", "main_my", "main_mz", "tail_fy")
 SKID_GEOMS = ("skid_left", "skid_right")
@@ -68,12 +69,16 @@ class Scene:
         self.skid_geoms = tuple(m.geom(n).id for n in SKID_GEOMS)
         self.tail_geoms = tuple(m.geom(n).id for n in TAIL_GEOMS)
         self.deck_geom = m.geom("deck").id
+        self.geom_names = [m.geom(g).name for g in range(m.ngeom)]
         self.heli_geoms = tuple(
             g for g in range(m.ngeom)
             if m.geom_bodyid[g] == self.heli_body and m.geom_contype[g] != 0
         )
         self.deck_mass = float(m.body_mass[self.deck_body])
         self.deck_inertia = np.array(m.body_inertia[self.deck_body])
+        self._deck_I = tuple(self.deck_inertia.tolist())
+        self._tau_w = np.zeros(3)
+        self._g = float(-m.opt.gravity[2])
         # skid bottom below the centre of gravity (FLU z of the lowest skid point)
         g = self.skid_geoms[0]
         self.skid_bottom_z = float(m.geom_pos[g][2] - m.geom_size[g][0])
@@ -96,11 +101,11 @@ class Scene:
     def apply_rotor(self, u: np.ndarray | None) -> None:
         """Rotor inputs (a, b, T_M, T_T) -> site-motor controls. None: rotors off."""
         if u is None:
-            self._ctrl[:] = 0.0
-        else:
-            w = rotor_wrench(self.params, u)
-            frames.rotor_ctrl(w.main_force, w.main_moment, w.tail_force, self._ctrl)
-        self.data.ctrl[self.ctrl_adr] = self._ctrl
+            self.data.ctrl[self.ctrl_adr] = 0.0
+            return
+        a, b, T_M, T_T = u.tolist() if isinstance(u, np.ndarray) else u
+        self.data.ctrl[self.ctrl_adr] = frames.rotor_ctrl_floats(
+            rotor_wrench_floats(self.params, a, b, T_M, T_T))
 
     def apply_external_force(self, f_ned: np.ndarray | None) -> None:
         """An extra force at the helicopter's centre of gravity (e.g. gust drag)."""
@@ -116,19 +121,34 @@ class Scene:
         true velocity (a mocap deck would have zero velocity, REFERENCE.md)."""
         d = self.data
         qa, va = self.deck_qadr, self.deck_vadr
-        p, e = ds.position, ds.euler
-        d.qpos[qa:qa + 7] = (p[0], -p[1], -p[2], *frames.euler_to_quat_fast(e[0], e[1], e[2]))
-        v = ds.velocity
-        w_b = frames.body_to_flu(ds.omega_body)  # free joint: angular velocity in body frame
-        d.qvel[va:va + 6] = (v[0], -v[1], -v[2], w_b[0], w_b[1], w_b[2])
-        R_mj = frames.rot_to_mj(ds.R)
-        alpha_b = R_mj.T @ frames.vec_to_mj(ds.alpha_world)
-        I = self.deck_inertia
-        tau_b = I * alpha_b + cross(w_b, I * w_b)
-        a = ds.acceleration
+        px, py, pz = ds.position.tolist()
+        phi, theta, psi = ds.euler.tolist()
+        dphi, dth, dpsi = ds.euler_rate.tolist()
+        ddphi, ddth, ddpsi = ds.euler_acc.tolist()
+        quat = frames.euler_to_quat_fast(phi, theta, psi)
+        d.qpos[qa:qa + 7] = (px, -py, -pz, *quat)
+        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        # body rates (eq. 2.18) and their time derivatives, FRD
+        p = dphi - dpsi * st
+        q = dth * cf + dpsi * sf * ct
+        r = -dth * sf + dpsi * cf * ct
+        dp = ddphi - ddpsi * st - dpsi * dth * ct
+        dq = ddth * cf - dth * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dth * sf * st)
+        dr = (-ddth * sf - dth * dphi * cf + ddpsi * cf * ct
+              - dpsi * (dphi * sf * ct + dth * cf * st))
+        vx, vy, vz = ds.velocity.tolist()
+        d.qvel[va:va + 6] = (vx, -vy, -vz, p, -q, -r)  # free joint: body-frame angular velocity
+        Ix, Iy, Iz = self._deck_I
+        # tau_b = I alpha_b + w_b x I w_b in the body FLU frame, then rotated to the world
+        wx, wy, wz = p, -q, -r
+        tau = np.array([Ix * dp + (Iz - Iy) * wy * wz,
+                        -Iy * dq + (Ix - Iz) * wz * wx,
+                        -Iz * dr + (Iy - Ix) * wx * wy])
         xf = d.xfrc_applied[self.deck_body]
-        xf[0:3] = self.deck_mass * (np.array([a[0], -a[1], -a[2]]) - self.model.opt.gravity)
-        xf[3:6] = R_mj @ tau_b
+        mujoco.mju_rotVecQuat(self._tau_w, tau, np.array(quat))
+        ax, ay, az = ds.acceleration.tolist()
+        m, g = self.deck_mass, self._g
+        xf[:] = (m * ax, -m * ay, m * (-az + g), *self._tau_w)
 
     def deck_pose_ned(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data

@@ -160,10 +160,10 @@ class Simulation:
     def _record(self, t, x, ds, wind) -> StepRecord:
         sc = self.scene
         forces: dict[str, float] = {}
-        contacts = sc.heli_deck_contacts()
-        for gid, _p, fn, _dist in contacts:
-            name = sc.model.geom(gid).name
-            forces[name] = forces.get(name, 0.0) + fn
+        if sc.data.ncon:
+            names = sc.geom_names
+            for gid, _p, fn, _dist in sc.heli_deck_contacts():
+                forces[names[gid]] = forces.get(names[gid], 0.0) + fn
         # lowest skid corner above the deck plane, along its normal (state before the step)
         R = rotation(x[6:9])
         n_up = ds.normal_up

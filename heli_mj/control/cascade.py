@@ -3,6 +3,7 @@ with reference rates from the approximate differentiator s / (1 + 0.01 s)^2."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +81,8 @@ class CascadeController:
         self.last_T_M = params.m * params.g
         u0 = self.translational.u0
         self._cos_trim = float(np.cos(u0[1]) * np.cos(u0[2]))
+        tr = self.translational
+        self._K_tr = np.hstack([-tr.L, tr.L_ff])  # eq. 4.40 on (xi, e, e_dot, s_ddot_ref)
 
     def reset(self) -> None:
         self.translational.reset()
@@ -95,6 +98,58 @@ class CascadeController:
         acc_ref: np.ndarray,
         yaw_ref: float | None = None,
     ) -> np.ndarray:
+        """One control step. The same equations as `command_reference` (which composes the
+        controller classes' own calls), written with floats for the 1 kHz loop; a test checks
+        that both agree."""
+        if self.diff2 is not None or not self.config.rate_reference:
+            return self.command_reference(x, pos_ref, vel_ref, acc_ref, yaw_ref)
+        tr, att, df = self.translational, self.attitude, self.diff
+        xs = x.tolist()
+        p0, p1, p2 = pos_ref.tolist()
+        v0, v1, v2 = vel_ref.tolist()
+        e0, e1, e2 = xs[0] - p0, xs[1] - p1, xs[2] - p2  # eq. 4.31
+        i0, i1, i2 = tr.integral.tolist()
+        if not tr.freeze_integral:
+            dt, lim = self.dt, tr.integral_limit
+            i0 = min(max(i0 + e0 * dt, -lim), lim)
+            i1 = min(max(i1 + e1 * dt, -lim), lim)
+            i2 = min(max(i2 + e2 * dt, -lim), lim)
+            tr.integral = np.array((i0, i1, i2))
+        a0, a1, a2 = acc_ref.tolist()
+        S = np.array((i0, i1, i2, e0, e1, e2, xs[3] - v0, xs[4] - v1, xs[5] - v2, a0, a1, a2))
+        T_M, ph_r, th_r, ps_r = (self._K_tr @ S + tr.u0).tolist()  # eq. 4.40
+        phi, theta = xs[6], xs[7]
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        if self.config.tilt_compensation:
+            T_M = T_M * self._cos_trim / max(cf * ct, 0.5)
+        lo, hi = self.config.T_M_limits
+        T_M = min(max(T_M, lo), hi)
+        if yaw_ref is not None:  # beyond the thesis: the plan's yaw (translation cannot set it)
+            ps_r += yaw_ref - tr.u0[3]
+        # differentiator s/(1 + T s)^2 per channel (4.3.6)
+        y = (ph_r, th_r, ps_r)
+        if not df.started:
+            df.reset(np.array(y))
+        z = df.z
+        rate = (z @ df.Cd + df.Dd * np.array(y)).tolist()
+        df.z = z @ df.Ad.T + np.outer(y, df.Bd)
+        # attitude law: S = (Theta - Theta_ref, omega - Psi^-1 Theta_dot_ref) (eq. 4.20-4.22)
+        r0, r1, r2 = rate
+        w_ref0 = r0 - st * r2  # Psi^-1 of eq. 2.18
+        w_ref1 = cf * r1 + sf * ct * r2
+        w_ref2 = -sf * r1 + cf * ct * r2
+        tau, pi = 2 * math.pi, math.pi
+        Sa = np.array(((phi - ph_r + pi) % tau - pi, (theta - th_r + pi) % tau - pi,
+                       (xs[8] - ps_r + pi) % tau - pi,
+                       xs[9] - w_ref0, xs[10] - w_ref1, xs[11] - w_ref2))
+        ua, ub, uT = (att.equilibrium(T_M) - att.L @ Sa).tolist()
+        self.last_euler_ref = np.array(y)
+        self.last_euler_rate_ref = np.array(rate)
+        self.last_T_M = T_M
+        return np.array((ua, ub, T_M, uT))
+
+    def command_reference(self, x, pos_ref, vel_ref, acc_ref, yaw_ref=None) -> np.ndarray:
+        """The cascade composed from the controller classes (readable reference)."""
         u_tr = self.translational(x, pos_ref, vel_ref, acc_ref, self.dt)
         T_M = u_tr[0]
         if self.config.tilt_compensation:
@@ -103,7 +158,7 @@ class CascadeController:
         lo, hi = self.config.T_M_limits
         T_M = min(max(float(T_M), lo), hi)
         euler_ref = u_tr[1:4].copy()
-        if yaw_ref is not None:  # beyond the thesis: the plan's yaw (translation cannot set it)
+        if yaw_ref is not None:
             euler_ref[2] += yaw_ref - self.translational.u0[3]
         euler_rate_ref = self.diff(euler_ref)  # 4.3.6
         if not self.config.rate_reference:
