@@ -38,6 +38,9 @@ class LandingConfig:
     # most nearly level (beyond the thesis: a landing-period choice; see README)
     timing: str = "quiescent"
     window_s: float = 7.0
+    # how far ahead the deck's motion is known (6.1 assumes at least 4 s): the touchdown time
+    # is chosen, and planned to, within this horizon; the touchdown plan is shortened to fit
+    prediction_s: float = 13.0
     # plan reconstruction (6.2.1): "foh" is the thesis's first-order hold; "hermite" also uses
     # the planned velocities, removing the 10 Hz ripple FOH puts in the acceleration reference
     reference_hold: str = "hermite"
@@ -134,10 +137,11 @@ class LandingPilot:
         """Earliest-best t_m: the predicted deck's tilt (angle of its normal from the vertical)
         plus a small rate term, minimised over [t + touchdown_s, t + touchdown_s + window_s]."""
         cfg = self.cfg
-        t_lo = t + cfg.touchdown_s
+        t_lo = t + min(cfg.touchdown_s, cfg.prediction_s)
         if cfg.timing == "fixed":
             return t_lo
-        ts = np.arange(t_lo, t_lo + cfg.window_s, 0.01)
+        t_hi = min(t_lo + cfg.window_s, t + cfg.prediction_s)
+        ts = np.arange(t_lo, max(t_hi, t_lo + 0.005), 0.01)
         score = np.empty(len(ts))
         for i, tk in enumerate(ts):
             ds = self.deck.state(float(tk))

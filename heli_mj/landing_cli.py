@@ -58,7 +58,7 @@ def _landing_config(args):
     from heli_mj.landing import LandingConfig
 
     cfg = LandingConfig(dt_pf=args.dt_pf, start=tuple(args.start), planner=args.planner,
-                        timing=args.timing, seed=args.seed)
+                        timing=args.timing, seed=args.seed, prediction_s=args.prediction)
     return cfg
 
 
@@ -92,25 +92,31 @@ def cmd_land(args) -> int:
     else:
         cfg = _landing_config(args)
     out = _writable_dir(Path(args.out))
+    for opt, suffix in (("video", ".mp4"), ("mcap", ".mcap"), ("plot", ".png")):
+        path = getattr(args, opt)
+        if path is not None:
+            if not path.endswith(suffix):
+                raise HeliMjError(f"--{opt} {path}: the file name must end in {suffix}")
+            _writable_dir(Path(path).resolve().parent)
     sinks = []
     trace = None
     paths = {}
     if not args.no_video:
         from heli_mj.sinks.video import VideoSink
 
-        paths["video"] = out / "landing.mp4"
+        paths["video"] = Path(args.video) if args.video else out / "landing.mp4"
         sinks.append(VideoSink(paths["video"], fps=args.fps, size=args.size, view=args.view,
                                shadows=not args.no_shadows))
     if not args.no_mcap:
         from heli_mj.sinks.mcap_sink import McapSink
 
-        paths["mcap"] = out / "landing.mcap"
+        paths["mcap"] = Path(args.mcap) if args.mcap else out / "landing.mcap"
         sinks.append(McapSink(paths["mcap"], rate_hz=args.log_rate))
     if not args.no_plot:
         from heli_mj.plots import TraceSink
 
         trace = TraceSink()
-        paths["plot"] = out / "landing.png"
+        paths["plot"] = Path(args.plot) if args.plot else out / "landing.png"
         sinks.append(trace)
 
     def on_term(signum, frame):  # SIGTERM ends the run like Ctrl-C: sinks are closed
@@ -180,6 +186,11 @@ def add_commands(sub, add, finite, emit, params_fn) -> None:
     common(p)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=".", help="folder for landing.mp4/.mcap/.png")
+    p.add_argument("--video", metavar="PATH.mp4", help="video file (default OUT/landing.mp4)")
+    p.add_argument("--mcap", metavar="PATH.mcap", help="log file (default OUT/landing.mcap)")
+    p.add_argument("--plot", metavar="PATH.png", help="plot file (default OUT/landing.png)")
+    p.add_argument("--prediction", type=finite("--prediction", 2.0, 60.0), default=13.0,
+                   help="how far ahead the deck motion is known, s (6.1: at least 4 s)")
     p.add_argument("--fps", type=finite("--fps", 0.0, 120.0, open_lo=True), default=30.0)
     p.add_argument("--size", type=_size, default=(640, 480), help="video WxH (default 640x480)")
     p.add_argument("--view", choices=["chase", "wide", "both"], default="chase")
