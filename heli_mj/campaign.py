@@ -924,6 +924,7 @@ def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
             deck_models=args.deck_models, deck_share=args.deck_share,
             sea_states=args.sea_states, base=base, params=params_fn(args),
             progress=False if args.no_progress else None,
+            sinusoid_scale=tuple(args.deck_scale),
         )
         sr, fr = s["safe"], s["success"]
         top = sorted(((v, c) for c, v in s["failures"].items() if v), reverse=True)[:4]
@@ -958,5 +959,9 @@ def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
                    metavar="W[,W]", help="share of each deck model (default equal)")
     p.add_argument("--sea-states", type=_list_arg("--sea-states", tuple(SEA_STATES), int),
                    default=(3, 4), metavar="N[,N]", help="WMO sea states drawn (default 3,4)")
+    p.add_argument("--deck-scale", nargs=2, type=finite("--deck-scale", 0.0, 3.0),
+                   default=(0.2, 1.2), metavar=("LO", "HI"),
+                   help="range of the eq. 6.1 amplitude multiplier (default 0.2 1.2; "
+                        "1 1 = the thesis's deck)")
     p.add_argument("--planner", choices=PLANNERS, default=LandingConfig().planner)
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")

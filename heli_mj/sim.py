@@ -14,8 +14,10 @@ import numpy as np
 
 from heli_mj.deck import DeckMotion, DeckState
 from heli_mj.dynamics import drag_force, rotation
-from heli_mj.geometry import SKID_CORNERS
+from heli_mj.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
 from heli_mj.scene import Scene
+
+_SKID_X, _SKID_Y, _SKID_Z = SKID_HALF_LENGTH, SKID_HALF_TRACK, SKID_BOTTOM
 
 
 @dataclass
@@ -164,10 +166,12 @@ class Simulation:
             names = sc.geom_names
             for gid, _p, fn, _dist in sc.heli_deck_contacts():
                 forces[names[gid]] = forces.get(names[gid], 0.0) + fn
-        # lowest skid corner above the deck plane, along its normal (state before the step)
-        R = rotation(x[6:9])
+        # lowest skid corner above the deck plane, along its normal (state before the step):
+        # min over the corners (+-X, +-Y, Z) of n_b . r is -X|n_bx| - Y|n_by| + Z n_bz
         n_up = ds.normal_up
-        h = float(np.min((x[0:3] - ds.position) @ n_up + SKID_CORNERS @ (R.T @ n_up)))
+        n_b = (rotation(x[6:9]).T @ n_up).tolist()
+        h = float((x[0:3] - ds.position) @ n_up) + (
+            -_SKID_X * abs(n_b[0]) - _SKID_Y * abs(n_b[1]) + _SKID_Z * n_b[2])
         plan_t, plan = (None, None)
         if self._plan is not None:
             plan_t, plan = self._plan
