@@ -106,7 +106,7 @@ def cmd_land(args) -> int:
 
         paths["video"] = Path(args.video) if args.video else out / "landing.mp4"
         sinks.append(VideoSink(paths["video"], fps=args.fps, size=args.size, view=args.view,
-                               shadows=not args.no_shadows))
+                               shadows=args.shadows))
     if not args.no_mcap:
         from heli_mj.sinks.mcap_sink import McapSink
 
@@ -194,7 +194,8 @@ def add_commands(sub, add, finite, emit, params_fn) -> None:
     p.add_argument("--fps", type=finite("--fps", 0.0, 120.0, open_lo=True), default=30.0)
     p.add_argument("--size", type=_size, default=(640, 480), help="video WxH (default 640x480)")
     p.add_argument("--view", choices=["chase", "wide", "both"], default="chase")
-    p.add_argument("--no-shadows", action="store_true")
+    p.add_argument("--shadows", action="store_true",
+                   help="render shadows (2-3x slower: slower than real time at 640x480)")
     p.add_argument("--log-rate", type=finite("--log-rate", 0.0, 1000.0, open_lo=True),
                    default=100.0, help="MCAP message rate (Hz)")
     p.add_argument("--no-video", action="store_true")
