@@ -5,6 +5,8 @@ Pure numpy/scipy; inputs (a, b, T_T), T_M is the scheduling variable (4.2.1).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.signal import place_poles
 
@@ -17,6 +19,13 @@ THESIS_POLES = (-7.5, -6.1, -20.0, -5.0, -5.2, -20.6)  # sec. 4.2.2
 
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+@lru_cache(maxsize=8)
+def _equilibrium_grid(params: HeliParams) -> tuple[np.ndarray, np.ndarray]:
+    """u_att,0(T_M) of eq. 4.9 on 61 points of T_M in [0, 3 m g] (cached per parameter set)."""
+    grid = np.linspace(0.0, 3.0 * params.m * params.g, 61)
+    return grid, np.array([attitude_equilibrium(params, tm) for tm in grid])
 
 
 class AttitudeController:
@@ -45,8 +54,7 @@ class AttitudeController:
         mg = params.m * params.g
         self.u0_mg = attitude_equilibrium(params, mg)  # eq. 4.9
         # equilibrium (a, b, T_T) on a grid of T_M, interpolated each call
-        self._tm_grid = np.linspace(0.0, 3.0 * mg, 61)
-        self._u0_grid = np.array([attitude_equilibrium(params, tm) for tm in self._tm_grid])
+        self._tm_grid, self._u0_grid = _equilibrium_grid(params)
         self._Bw = self.B[3:6]  # rows of omega_dot (eq. 4.27)
         self._Bw_inv = np.linalg.inv(self._Bw)
 
