@@ -87,6 +87,7 @@ class LandingPilot:
         self._ref: Reference | None = None
         self._sim: Simulation | None = None
         self._u_at_touchdown = None
+        self.stop_at = np.inf
         mean = np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
         self.hover_point = mean + np.array([0.0, 0.0, -cfg.hover_height])
 
@@ -129,9 +130,9 @@ class LandingPilot:
         self.phase = "waved_off"
         hp = self.hover_point
         self.ref_fn = lambda tt: (hp, np.zeros(3), np.zeros(3))
+        self.stop_at = t + 3.0  # hold the hover a while, then end the run
         if self._sim is not None:
             self._sim.emit(f"waved off: {reason}")
-            self._sim.request_stop_at = t + 3.0
 
     def choose_touchdown_time(self, t: float) -> float:
         """Earliest-best t_m: the predicted deck's tilt (angle of its normal from the vertical)
@@ -218,6 +219,10 @@ class LandingPilot:
     def reference(self):
         return self._ref
 
+    def observe(self, sim: Simulation, rec) -> None:
+        if sim.t >= self.stop_at:
+            sim.request_stop("waved off")
+
 
 def make_deck(cfg: LandingConfig) -> DeckMotion:
     return SinusoidDeck(dt_pf=cfg.dt_pf)
@@ -256,7 +261,6 @@ def fly(
     sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
                      sinks=sinks, observers=[judge],
                      config={"landing": cfg.to_dict(), "seed": cfg.seed})
-    sim.request_stop_at = np.inf
     x0 = trim(params).x0.copy()
     mean = np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
     x0[0:3] = mean + np.asarray(cfg.start, dtype=float)
@@ -264,12 +268,7 @@ def fly(
     wall0 = time.perf_counter()
     pilot.start(sim, x0)
 
-    class _Stopper:  # waved-off runs hold the hover a while, then stop
-        def observe(self, sim_, rec):
-            if sim_.t >= sim_.request_stop_at:
-                sim_.request_stop("waved off")
-
-    sim.observers.append(_Stopper())
+    sim.observers.append(pilot)  # a waved-off pilot ends the run after its hover
 
     def result() -> dict:
         r = judge.result()

@@ -187,7 +187,7 @@ class Simulation:
 
     def run(self, duration: float) -> None:
         """Step until `duration` simulated seconds have passed or a stop is requested.
-        Sinks are started here; closing them is the caller's job (see `run_with_sinks`)."""
+        Starting and closing sinks is `run_with_sinks`'s job."""
         n = int(round(duration / self.scene.model.opt.timestep))
         for _ in range(n):
             if self.stop_requested:
