@@ -265,3 +265,25 @@ def test_cli_trim_and_analyze_json():
     a = json.loads(_run_cli("analyze", "--json").stdout)
     assert a["attitude_ctrb_rank"] == 6
     assert np.array(a["A"]).shape == (12, 12) and np.array(a["B"]).shape == (12, 4)
+
+
+def test_contact_geometry_matches_the_mjcf():
+    """heli_mj/geometry.py (used by the planner, which cannot import mujoco) describes the
+    MJCF's skids and tail rotor."""
+    from heli_mj import geometry as G
+
+    sc = Scene(P)
+    m = sc.model
+    for name in ("skid_left", "skid_right"):
+        g = m.geom(name)
+        radius, half_len = g.size[0], g.size[1]
+        centre_frd = frames.body_to_frd(g.pos)
+        assert half_len == pytest.approx(G.SKID_HALF_LENGTH, abs=1e-9)
+        assert abs(centre_frd[1]) == pytest.approx(G.SKID_HALF_TRACK, abs=1e-9)
+        assert centre_frd[2] + radius == pytest.approx(G.SKID_BOTTOM, abs=1e-9)
+    assert sc.skid_bottom_z == pytest.approx(-G.SKID_BOTTOM, abs=1e-9)
+    tr = m.geom("tail_rotor_disc")
+    c = frames.body_to_frd(tr.pos)
+    r = tr.size[0]
+    np.testing.assert_allclose(G.TAIL_POINTS[0], c + [0, 0, r], atol=1e-9)  # lowest point
+    np.testing.assert_allclose(G.TAIL_POINTS[1], c + [-r, 0, 0], atol=1e-9)  # rearmost point
