@@ -34,8 +34,12 @@ class DeckState:
 
     @cached_property
     def normal_up(self) -> np.ndarray:
-        """N_pf = R(Theta_pf) (0, 0, -1): the deck normal pointing up (sec. 6.2.2)."""
-        return -self.R[:, 2]
+        """N_pf = R(Theta_pf) (0, 0, -1): the deck normal pointing up (sec. 6.2.2), i.e. minus
+        the third column of R, written out."""
+        phi, theta, psi = self.euler.tolist()
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        cp, sp = math.cos(psi), math.sin(psi)
+        return np.array([-(cp * st * cf + sp * sf), -(sp * st * cf - cp * sf), -ct * cf])
 
     @cached_property
     def omega_body(self) -> np.ndarray:

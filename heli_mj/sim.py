@@ -169,7 +169,7 @@ class Simulation:
         # lowest skid corner above the deck plane, along its normal (state before the step):
         # min over the corners (+-X, +-Y, Z) of n_b . r is -X|n_bx| - Y|n_by| + Z n_bz
         n_up = ds.normal_up
-        n_b = (rotation(x[6:9]).T @ n_up).tolist()
+        n_b = rotation(x[6:9]).T @ n_up
         h = float((x[0:3] - ds.position) @ n_up) + (
             -_SKID_X * abs(n_b[0]) - _SKID_Y * abs(n_b[1]) + _SKID_Z * n_b[2])
         plan_t, plan = (None, None)
