@@ -45,6 +45,8 @@ class LandingConfig:
     # the planned velocities, removing the 10 Hz ripple FOH puts in the acceleration reference
     reference_hold: str = "hermite"
     replan_hz: float = 10.0  # receding-horizon replanning rate
+    replan_from: str = "translation"  # or "state": replan from the whole measured 12-state
+    replan_continuous: bool = True  # the new reference continues the old one's filter state
     replan_stop_s: float = 1.0  # no replanning in the last second before t_m
     cut_time: float = 0.3  # collective ramp-down after touchdown (s)
     cut_drop: float = 0.6  # at touchdown the collective drops at once to this share, then ramps
@@ -92,10 +94,11 @@ class LandingPilot:
         self.hover_point = mean + np.array([0.0, 0.0, -cfg.hover_height])
 
     # -- planning ---------------------------------------------------------------------
-    def _adopt(self, plan: Plan, t: float) -> None:
+    def _adopt(self, plan: Plan, t: float, continuous: bool = False) -> None:
         self.plan = plan
         self.plans.append((self.phase, plan.t.copy(), plan.x[:, 0:3].copy()))
-        self.ref_fn = plan.reference(hold=self.cfg.reference_hold)
+        prev = self.ref_fn if continuous and hasattr(self.ref_fn, "sample") else None
+        self.ref_fn = plan.reference(hold=self.cfg.reference_hold, continue_from=prev)
         if self._sim is not None:
             self._sim.publish_plan(plan.t, plan.x[:, 0:3])
 
@@ -176,10 +179,18 @@ class LandingPilot:
         # replan on the sample grid of the fixed landing time t_m
         t0 = self.t_m - m * self.cfg.mpc.Ts
         target = self.planner.touchdown_target(self.deck, self.t_m)
-        plan = self._solve(self.planner.solve, x, t0, m, target, deck=self.deck,
+        x0 = np.asarray(x, dtype=float).copy()
+        if self.cfg.replan_from == "translation" and self.plan is not None:
+            # measured position and velocity; attitude and rates from the current plan (the
+            # cascade slaves the attitude to the translation, so its measured deviation from
+            # the linear plan is not an error the planner should re-plan)
+            planned = np.array([np.interp(t0, self.plan.t, self.plan.x[:, i])
+                                for i in range(6, 12)])
+            x0[6:12] = planned
+        plan = self._solve(self.planner.solve, x0, t0, m, target, deck=self.deck,
                            geometric=True, warm=self.plan)
         if plan.ok:
-            self._adopt(plan, t)
+            self._adopt(plan, t, continuous=self.cfg.replan_continuous)
         self._next_replan = t0 + 1.0 / self.cfg.replan_hz
 
     # -- loop -------------------------------------------------------------------------

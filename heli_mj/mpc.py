@@ -331,6 +331,7 @@ class Plan:
         tail_s: float = 5.0,
         press_depth: float = 0.3,
         lead: bool = True,
+        continue_from: Reference | None = None,
     ) -> Reference:
         """Continuous references: hold of the plan's samples + 2nd-order Butterworth (6.2.1).
 
@@ -358,6 +359,9 @@ class Plan:
         propagated exactly (the held input is a polynomial on each segment). It starts in the
         steady state of a ramp with the plan's initial velocity (zero acceleration at t0).
         The attitude channels (Euler angles) are reconstructed the same way.
+        continue_from: a previous reference whose filter state at this plan's start is taken
+          as the initial state (receding-horizon replanning: the reference stays smooth across
+          replans instead of restarting in the new plan's steady state).
         """
         if not self.ok:
             raise ValueError(f"cannot build a reference from a failed plan ({self.reason})")
@@ -419,6 +423,11 @@ class Plan:
         X = np.empty((K + 1, 2, 6))
         X[0, 0] = p[0] - pd[0] * (a1 / a2)  # ramp steady state: y = u - u' a1/a2, y' = u'
         X[0, 1] = pd[0]
+        if continue_from is not None:
+            # filter state at filter time t0 = the old reference's output at t0 - tau
+            old = continue_from.sample(float(self.t0 - tau))
+            X[0, 0] = np.concatenate([old[0:3], old[9:12]])
+            X[0, 1] = np.concatenate([old[3:6], old[12:15]])
         for k in range(K):
             X[k + 1] = Phi[-1] @ X[k] + Gam[-1] @ w[k]
         Xf = (np.matmul(Phi[None, :-1], X[:-1, None]) + np.matmul(Gam[None, :-1], w[:, None]))
