@@ -507,6 +507,7 @@ class TrajectoryPlanner:
         self.f0 = dynamics.f(self.params, self.x_trim, self.u_trim)
         self.Ad, self.Bd, self.fd = discretize(A, B, self.f0, self.config.Ts)
         self._cache: OrderedDict = OrderedDict()
+        self._deck_cache: dict = {}
 
     # -- scaling ------------------------------------------------------------------------
     @staticmethod
@@ -766,17 +767,31 @@ class TrajectoryPlanner:
             plan = replace(second, iterations=plan.iterations + second.iterations)
         return replace(plan, solve_time_s=time.perf_counter() - wall0)
 
+    def _deck_samples(self, deck, tk):
+        """Deck normal, pad position and attitude at the sample times. Cached per deck and
+        time: receding replans reuse the grid t_m - k T_s (the deck motion is deterministic)."""
+        cache = self._deck_cache
+        if cache.get("deck") is not deck:
+            cache.clear()
+            cache["deck"] = deck
+        out = np.empty((len(tk), 9))
+        for k, t in enumerate(tk.tolist()):
+            key = round(t, 9)
+            row = cache.get(key)
+            if row is None:
+                ds = deck.state(t)
+                row = np.concatenate([ds.normal_up, ds.position, ds.euler])
+                if len(cache) < 4096:
+                    cache[key] = row
+            out[k] = row
+        return out[:, 0:3], out[:, 3:6], out[:, 6:9]
+
     def _deck_rows(self, st, tk, deck, sx, nominal):
         """Deck-plane rows G z <= h (eq. 6.15-6.16, extended) and their record (see Plan)."""
         cfg = self.config
         m = len(tk) - 1
         ks = np.arange(1, m)
-        normals = np.empty((m + 1, 3))
-        pads = np.empty((m + 1, 3))
-        for k in range(m + 1):
-            ds = deck.state(float(tk[k]))
-            normals[k] = ds.normal_up
-            pads[k] = ds.position
+        normals, pads, eul_deck = self._deck_samples(deck, tk)
         delta = self.margin(tk, tk[-1])
         npad = np.einsum("ki,ki->k", normals, pads)
         if cfg.clearance_points is None:
@@ -796,7 +811,6 @@ class TrajectoryPlanner:
                                     for i in range(3)], axis=1)
             else:  # first solve: trim attitude, turning into the deck's over the horizon
                 w = np.clip((tk - tk[0]) / max(tk[-1] - tk[0], 1e-9), 0, 1)[:, None]
-                eul_deck = np.array([deck.state(float(t)).euler for t in tk])
                 eul_nom = (1 - w) * self.x_trim[EUL] + w * eul_deck
             # vectorised over samples k and points r:
             # n'(s + R r + g'(Theta - Theta_nom) - s_pf) >= delta, g_i = n' dR/dTheta_i r
@@ -1030,6 +1044,7 @@ def bench_qp(repeats: int = 15, dt_pf: float = 0.0, solver: str = "piqp", seed: 
     target = planner.touchdown_target(deck, t_m)
     ok = first.ok
     for _ in range(repeats):
+        planner._deck_cache.clear()  # a cold call samples the deck afresh
         p = planner.touchdown(x0, t0, H, deck)
         cold.append(p.solve_time_s)
         iters_c.append(p.iterations)
