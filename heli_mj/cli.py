@@ -130,7 +130,10 @@ def cmd_eight(args) -> int:
     from heli_mj.scenarios import eight_boundary, figure_eight
 
     if args.find_boundary:
-        r = eight_boundary(duration=args.duration, params=_params(args), tol=args.tolerance)
+        from heli_mj.landing_cli import progress_bar
+
+        r = eight_boundary(duration=args.duration, params=_params(args), tol=args.tolerance,
+                           progress=progress_bar("bisection"))
         _emit(args, r, f"figure-eight stability boundary: omega = {r['omega_boundary']} "
                        f"(thesis: 0.75)")
     else:

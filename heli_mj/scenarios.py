@@ -202,13 +202,17 @@ def figure_eight(
     }
 
 
-def eight_boundary(lo: float = 0.5, hi: float = 1.5, tol: float = 0.01, **kw) -> dict:
+def eight_boundary(lo: float = 0.5, hi: float = 1.5, tol: float = 0.01, progress=None,
+                   **kw) -> dict:
     """Largest stable omega by bisection (stable at lo, unstable at hi)."""
     runs = {}
+    n_expected = 2 + int(np.ceil(np.log2((hi - lo) / tol)))
 
     def stable(w):
         r = figure_eight(omega=w, **kw)
         runs[round(w, 4)] = r["stable"]
+        if progress:
+            progress(min(len(runs), n_expected), n_expected)
         return r["stable"]
 
     if not stable(lo):
