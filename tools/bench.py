@@ -107,11 +107,18 @@ def bench_video_landing() -> dict:
 
 
 def bench_campaign() -> dict:
-    try:
-        from heli_mj.campaign import bench_campaign as b
-    except ImportError as e:
-        return {"campaign": f"unavailable: {e}"}
-    return b()
+    """Landings per minute (1 and 2 workers, Ray overhead) at the default 1 ms physics step,
+    and at 2 ms, where the Table 7.1 sweep's verdicts and worst figures agree within 1 %."""
+    from heli_mj.campaign import bench_campaign as b
+    from heli_mj.landing import LandingConfig
+
+    out = b(n=8)
+    fast = b(n=8, base=LandingConfig(timestep=0.002), ray=False)
+    for k in ("landings_per_min_1_worker", "landings_per_min_2_workers"):
+        out[f"{k}_2ms"] = fast[k]
+    out["minutes_per_1000_landings_2_workers"] = 1000 / out["landings_per_min_2_workers"]
+    out["minutes_per_1000_landings_2_workers_2ms"] = 1000 / fast["landings_per_min_2_workers"]
+    return out
 
 
 SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing,
