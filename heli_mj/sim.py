@@ -18,6 +18,10 @@ from heli_mj.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
 from heli_mj.scene import Scene
 
 _SKID_X, _SKID_Y, _SKID_Z = SKID_HALF_LENGTH, SKID_HALF_TRACK, SKID_BOTTOM
+_ZERO3 = np.zeros(3)
+_ZERO3.flags.writeable = False
+_ZERO4 = np.zeros(4)
+_ZERO4.flags.writeable = False
 
 
 @dataclass
@@ -142,19 +146,24 @@ class Simulation:
         if self.k % self.control_every == 0:
             u = self.pilot.command(t, x, ds)
             self.u_on = u is not None
-            self.u = np.zeros(4) if u is None else np.asarray(u, dtype=float)
+            self.u = _ZERO4 if u is None else np.asarray(u, dtype=float)
             sc.apply_rotor(u)
-        wind = np.zeros(3) if self.wind is None else np.asarray(self.wind.velocity(t))
-        sc.apply_external_force(drag_force(sc.params, x[3:6], wind) if self.wind else None)
-        hq, dq = d.qpos[sc.heli_qadr:sc.heli_qadr + 7], d.qpos[sc.deck_qadr:sc.deck_qadr + 7]
-        self._poses = (hq[0:3].copy(), hq[3:7].copy(), dq[0:3].copy(), dq[3:7].copy())
+        if self.wind is None:
+            wind = _ZERO3
+        else:
+            wind = np.asarray(self.wind.velocity(t), dtype=float)
+            sc.apply_external_force(drag_force(sc.params, x[3:6], wind))
+        hq = d.qpos[sc.heli_qadr:sc.heli_qadr + 7].copy()
+        dq = d.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy()
+        self._poses = (hq[0:3], hq[3:7], dq[0:3], dq[3:7])
         mujoco.mj_step2(m, d)
         self.k += 1
         rec = self._record(t, x, ds, wind)
         for ob in self.observers:
             ob.observe(self, rec)
-        rec.events.extend(self._pending_events)
-        self._pending_events = []
+        if self._pending_events:
+            rec.events.extend(self._pending_events)
+            self._pending_events = []
         for s in self.sinks:
             s.step(rec)
         return rec
@@ -177,7 +186,7 @@ class Simulation:
             plan_t, plan = self._plan
             self._plan = None
         return StepRecord(
-            t=t, x=x, u=self.u.copy(), ref=self.pilot.reference(), deck=ds,
+            t=t, x=x, u=self.u, ref=self.pilot.reference(), deck=ds,
             phase=self.pilot.phase,
             heli_pos_mj=self._poses[0], heli_quat_mj=self._poses[1],
             deck_pos_mj=self._poses[2], deck_quat_mj=self._poses[3],
