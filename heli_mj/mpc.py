@@ -669,12 +669,15 @@ class TrajectoryPlanner:
         *,
         limits: MPCLimits | None = None,
         warm: Plan | np.ndarray | None = None,
+        rest_steps: int = 2,
     ) -> Plan:
         """Approach phase (6.2.3): no geometric constraints, relaxed limits, any 12-state
-        target (typically `hover_state(...)`)."""
+        target (typically `hover_state(...)`). The last `rest_steps` inputs are the trim's, so
+        the plan arrives at rest (no acceleration step when the hover that follows begins)."""
         return self.solve(
             x0, t0, self.steps(horizon_s), target, geometric=False,
             limits=APPROACH_LIMITS if limits is None else limits, warm=warm,
+            rest_steps=rest_steps,
         )
 
     def steps(self, horizon_s: float) -> int:
@@ -692,8 +695,11 @@ class TrajectoryPlanner:
         geometric: bool | None = None,
         limits: MPCLimits | None = None,
         warm: Plan | np.ndarray | None = None,
+        rest_steps: int = 0,
     ) -> Plan:
         """Plan m steps from x0 at t0 to `target` at t0 + m T_s (eq. 6.13).
+
+        rest_steps: the last inputs are fixed at the trim (du = 0), for a plan that ends at rest.
 
         geometric (default: deck is not None) imposes eq. 6.15 against `deck`. warm is a
         previous Plan (shifted by the elapsed samples) or a raw scaled solution vector.
@@ -744,7 +750,13 @@ class TrajectoryPlanner:
         settings = dict(OSQP_SETTINGS) if cfg.solver == "osqp" else {}
         if cfg.solver_settings is not None:
             settings.update(cfg.solver_settings)
-        problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, st.lb, st.ub)
+        lb, ub = st.lb, st.ub
+        if rest_steps > 0:
+            k = min(int(rest_steps), m) * NU
+            lb, ub = lb.copy(), ub.copy()
+            lb[-k:] = 0.0
+            ub[-k:] = 0.0
+        problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, lb, ub)
         plan = self._attempt(problem, settings, initvals, base, sx, su, qx)
         if geometric and cfg.clearance_points is not None and not isinstance(warm, Plan):
             # re-linearize the clearance rows about the solution's attitudes
@@ -753,7 +765,7 @@ class TrajectoryPlanner:
                     break
                 G, h, deck_rows = self._deck_rows(st, tk, deck, sx, plan)
                 base.update(deck_rows=deck_rows)
-                problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, st.lb, st.ub)
+                problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, lb, ub)
                 plan = self._attempt(problem, settings, plan.z, base, sx, su, qx)
         if (
             not plan.ok
