@@ -200,6 +200,9 @@ class MPCConfig:
     # (re-linearized `relinearize` times). None: the thesis's CG row with skid_offset.
     clearance_points: tuple | None = tuple(map(tuple, CLEARANCE_POINTS))
     relinearize: int = 1
+    # approach plans (6.2.3) also penalise input changes between samples (not in the thesis):
+    # without it the plan brakes hard and then stops, a collective step at the hover
+    approach_input_rate: float = 200.0
     # Beyond eq. 6.16: the margin also grows with the time to go, delta >= funnel_rate *
     # (t_m - t_k) capped at funnel_max, so the deck cannot be met early (0: thesis's margin)
     funnel_rate: float = 0.10
@@ -536,8 +539,9 @@ class TrajectoryPlanner:
     def _input_bounds(lim: MPCLimits) -> np.ndarray:
         return np.array([lim.flap_rad, lim.flap_rad, lim.thrust_main_N, lim.thrust_tail_N])
 
-    def _structure(self, m: int, lim: MPCLimits, geometric: bool) -> _Structure:
-        key = (m, lim, geometric)
+    def _structure(self, m: int, lim: MPCLimits, geometric: bool,
+                   q_rate: float = 0.0) -> _Structure:
+        key = (m, lim, geometric) if q_rate == 0.0 else (m, lim, geometric, q_rate)
         st = self._cache.get(key)
         if st is not None:
             self._cache.move_to_end(key)
@@ -553,6 +557,12 @@ class TrajectoryPlanner:
             [np.zeros(NX), np.tile(qx * sx**2, m), np.tile(cfg.q_input * np.ones(NU) * su**2, m)]
         )
         P = sp.diags(2.0 * pdiag, format="csc")
+        if q_rate > 0.0 and m > 1:
+            # beyond eq. 6.6: q_rate sum_k |du_k - du_{k-1}|^2 (inputs scaled by su), a smooth
+            # plan without acceleration steps
+            D = sp.eye(m - 1, m, k=1) - sp.eye(m - 1, m)
+            Pu = sp.kron(D.T @ D, sp.diags(q_rate * su**2))
+            P = (P + sp.block_diag([sp.csc_matrix((nxv, nxv)), 2.0 * Pu])).tocsc()
         # equalities: x_0 = x0, dynamics eq. 6.4 (rows scaled by 1/sx), x_m = target eq. 6.13
         Ah = self.Ad * sx[None, :] / sx[:, None]
         Bh = self.Bd * su[None, :] / sx[:, None]
@@ -670,6 +680,7 @@ class TrajectoryPlanner:
         limits: MPCLimits | None = None,
         warm: Plan | np.ndarray | None = None,
         rest_steps: int = 2,
+        q_rate: float | None = None,
     ) -> Plan:
         """Approach phase (6.2.3): no geometric constraints, relaxed limits, any 12-state
         target (typically `hover_state(...)`). The last `rest_steps` inputs are the trim's, so
@@ -678,6 +689,7 @@ class TrajectoryPlanner:
             x0, t0, self.steps(horizon_s), target, geometric=False,
             limits=APPROACH_LIMITS if limits is None else limits, warm=warm,
             rest_steps=rest_steps,
+            q_rate=self.config.approach_input_rate if q_rate is None else q_rate,
         )
 
     def steps(self, horizon_s: float) -> int:
@@ -696,10 +708,12 @@ class TrajectoryPlanner:
         limits: MPCLimits | None = None,
         warm: Plan | np.ndarray | None = None,
         rest_steps: int = 0,
+        q_rate: float = 0.0,
     ) -> Plan:
         """Plan m steps from x0 at t0 to `target` at t0 + m T_s (eq. 6.13).
 
         rest_steps: the last inputs are fixed at the trim (du = 0), for a plan that ends at rest.
+        q_rate: weight on input changes between samples (0: the thesis's cost, eq. 6.6).
 
         geometric (default: deck is not None) imposes eq. 6.15 against `deck`. warm is a
         previous Plan (shifted by the elapsed samples) or a raw scaled solution vector.
@@ -732,7 +746,7 @@ class TrajectoryPlanner:
         if np.any(target < slo - cfg.feas_tol) or np.any(target > shi + cfg.feas_tol):
             return fail("target state outside the linear-region limits (eq. 6.14)")
 
-        st = self._structure(m, lim, geometric)
+        st = self._structure(m, lim, geometric, float(q_rate))
         sx, su = self._scales(lim)
         # cost reference r_k = target (eq. 6.6), inputs around trim
         dr = (target - self.x_trim) / sx

@@ -169,7 +169,11 @@ def verdict_title(result: dict | None) -> str:
     parts = []
     if ok is not None:
         touched = result.get("touched_down", result.get("touchdown"))
-        parts.append("SUCCESS" if ok else "NO TOUCHDOWN" if touched is False else "FAILED")
+        if ok and result.get("safe"):
+            parts.append("SAFE")
+        else:
+            parts.append("SUCCESS (not safe)" if ok else
+                         "NO TOUCHDOWN" if touched is False else "FAILED")
     for key, label, unit, scale in (("v_norm", "v_norm", "m/s", 1.0),
                                     ("v_par", "v_par", "m/s", 1.0),
                                     ("s_e", "s_e", "cm", 100.0),

@@ -386,8 +386,11 @@ def verdict_lines(result: dict, max_lines: int = 8) -> list[str]:
     ok = result.get("success")
     touched = result.get("touched_down", result.get("touchdown"))
     if ok is not None:
-        lines.append("LANDED: SUCCESS" if ok else
-                     "NO TOUCHDOWN" if touched is False else "LANDING: FAILED")
+        if ok and result.get("safe"):
+            lines.append("LANDED: SAFE")
+        else:
+            lines.append("LANDED: SUCCESS (not safe)" if ok else
+                         "NO TOUCHDOWN" if touched is False else "LANDING: FAILED")
     known = False
     for key, label, unit, scale in VERDICT_FIELDS:
         v = result.get(key)
