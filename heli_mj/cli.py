@@ -207,13 +207,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"heli-mj: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("heli-mj: interrupted", file=sys.stderr)
+        print("heli-mj: interrupted; files written so far are closed and readable",
+              file=sys.stderr)
         return 130
     except BrokenPipeError:  # stdout closed early (e.g. `| head`): not an error of ours
         import os
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as e:  # a file that cannot be read or written: one line, not a traceback
+        print(f"heli-mj: error: {e}", file=sys.stderr)
+        return 2
+    except Exception as e:  # a bug: still one line (HELI_MJ_DEBUG=1 shows the traceback)
+        import os
+
+        if os.environ.get("HELI_MJ_DEBUG"):
+            raise
+        print(f"heli-mj: error: {type(e).__name__}: {e} (HELI_MJ_DEBUG=1 for the traceback;"
+              " files written so far are closed)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -71,3 +71,32 @@ def test_cli_land_json_and_bad_values(tmp_path):
                            capture_output=True, text=True)
         assert p.returncode == 2, bad
         assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr, bad
+
+
+def test_cli_land_interrupted_leaves_readable_outputs(tmp_path):
+    """Ctrl-C in the middle of `heli-mj land`: exit 130, one line, a readable MCAP and a
+    playable MP4 up to that point."""
+    import os
+    import signal
+    import time
+
+    import imageio.v3 as iio
+    from mcap.reader import make_reader
+
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "heli_mj.cli", "land", "--out", str(tmp_path),
+                          "--size", "320x240", "--fps", "10", "--no-plot"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    mcap_path = tmp_path / "landing.mcap"
+    t0 = time.time()
+    while time.time() - t0 < 60 and (not mcap_path.exists() or mcap_path.stat().st_size < 20000):
+        time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert len(err.strip().splitlines()) == 1 and "interrupted" in err
+    with open(mcap_path, "rb") as f:
+        n = sum(1 for _ in make_reader(f).iter_messages(topics=["/state"]))
+    assert n > 10
+    frames = iio.imread(tmp_path / "landing.mp4", index=None)
+    assert frames.shape[1:] == (240, 320, 3) and len(frames) > 3
