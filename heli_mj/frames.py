@@ -94,6 +94,28 @@ def euler_to_quat_fast(phi: float, theta: float, psi: float) -> tuple[float, flo
     )
 
 
+def deck_to_mj(ds) -> tuple[tuple, tuple, tuple, tuple]:
+    """A deck state (NED, Euler ZYX and their derivatives) -> MuJoCo free-joint qpos (7) and
+    qvel (6, angular in the body frame), the body-frame angular acceleration and the world
+    linear acceleration (z-up). Body rates from eq. 2.18 and their time derivatives."""
+    px, py, pz = ds.position.tolist()
+    phi, theta, psi = ds.euler.tolist()
+    dphi, dth, dpsi = ds.euler_rate.tolist()
+    ddphi, ddth, ddpsi = ds.euler_acc.tolist()
+    sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+    p = dphi - dpsi * st  # (p, q, r) = Psi^-1 Theta_dot, FRD
+    q = dth * cf + dpsi * sf * ct
+    r = -dth * sf + dpsi * cf * ct
+    dp = ddphi - ddpsi * st - dpsi * dth * ct
+    dq = ddth * cf - dth * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dth * sf * st)
+    dr = (-ddth * sf - dth * dphi * cf + ddpsi * cf * ct
+          - dpsi * (dphi * sf * ct + dth * cf * st))
+    vx, vy, vz = ds.velocity.tolist()
+    ax, ay, az = ds.acceleration.tolist()
+    quat = euler_to_quat_fast(phi, theta, psi)
+    return ((px, -py, -pz, *quat), (vx, -vy, -vz, p, -q, -r), (dp, -dq, -dr), (ax, -ay, -az))
+
+
 def state_from_mj(qpos7: np.ndarray, qvel6: np.ndarray) -> np.ndarray:
     """Free-joint qpos (7) and qvel (6) -> thesis state x = (s, v, Theta, omega)."""
     q = qpos7.tolist()

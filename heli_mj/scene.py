@@ -6,7 +6,6 @@ MuJoCo's and the thesis's frames goes through `heli_mj.frames`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import mujoco
@@ -121,34 +120,19 @@ class Scene:
         true velocity (a mocap deck would have zero velocity, REFERENCE.md)."""
         d = self.data
         qa, va = self.deck_qadr, self.deck_vadr
-        px, py, pz = ds.position.tolist()
-        phi, theta, psi = ds.euler.tolist()
-        dphi, dth, dpsi = ds.euler_rate.tolist()
-        ddphi, ddth, ddpsi = ds.euler_acc.tolist()
-        quat = frames.euler_to_quat_fast(phi, theta, psi)
-        d.qpos[qa:qa + 7] = (px, -py, -pz, *quat)
-        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
-        # body rates (eq. 2.18) and their time derivatives, FRD
-        p = dphi - dpsi * st
-        q = dth * cf + dpsi * sf * ct
-        r = -dth * sf + dpsi * cf * ct
-        dp = ddphi - ddpsi * st - dpsi * dth * ct
-        dq = ddth * cf - dth * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dth * sf * st)
-        dr = (-ddth * sf - dth * dphi * cf + ddpsi * cf * ct
-              - dpsi * (dphi * sf * ct + dth * cf * st))
-        vx, vy, vz = ds.velocity.tolist()
-        d.qvel[va:va + 6] = (vx, -vy, -vz, p, -q, -r)  # free joint: body-frame angular velocity
+        qpos, qvel, alpha, acc = frames.deck_to_mj(ds)
+        d.qpos[qa:qa + 7] = qpos
+        d.qvel[va:va + 6] = qvel  # free joint: body-frame angular velocity
+        # tau_b = I alpha_b + w_b x I w_b in the body frame, then rotated to the world
         Ix, Iy, Iz = self._deck_I
-        # tau_b = I alpha_b + w_b x I w_b in the body FLU frame, then rotated to the world
-        wx, wy, wz = p, -q, -r
-        tau = np.array([Ix * dp + (Iz - Iy) * wy * wz,
-                        -Iy * dq + (Ix - Iz) * wz * wx,
-                        -Iz * dr + (Iy - Ix) * wx * wy])
-        xf = d.xfrc_applied[self.deck_body]
-        mujoco.mju_rotVecQuat(self._tau_w, tau, np.array(quat))
-        ax, ay, az = ds.acceleration.tolist()
+        wx, wy, wz = qvel[3], qvel[4], qvel[5]
+        tau = np.array([Ix * alpha[0] + (Iz - Iy) * wy * wz,
+                        Iy * alpha[1] + (Ix - Iz) * wz * wx,
+                        Iz * alpha[2] + (Iy - Ix) * wx * wy])
+        mujoco.mju_rotVecQuat(self._tau_w, tau, np.array(qpos[3:7]))
         m, g = self.deck_mass, self._g
-        xf[:] = (m * ax, -m * ay, m * (-az + g), *self._tau_w)
+        d.xfrc_applied[self.deck_body] = (m * acc[0], m * acc[1], m * (acc[2] + g),
+                                          *self._tau_w)
 
     def deck_pose_ned(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data

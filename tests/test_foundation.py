@@ -287,3 +287,25 @@ def test_contact_geometry_matches_the_mjcf():
     r = tr.size[0]
     np.testing.assert_allclose(G.TAIL_POINTS[0], c + [0, 0, r], atol=1e-9)  # lowest point
     np.testing.assert_allclose(G.TAIL_POINTS[1], c + [-r, 0, 0], atol=1e-9)  # rearmost point
+
+
+def test_deck_feed_forward_is_the_rigid_body_wrench():
+    """prescribe_deck's closed-form feed-forward equals m (a - g) and I_w alpha + w x I_w w
+    built from the deck state's world-frame quantities."""
+    from heli_mj.dynamics import cross
+
+    sc = Scene(P)
+    deck = SinusoidDeck(dt_pf=0.4)
+    for t in (0.0, 1.3, 2.9, 5.1):
+        ds = deck.state(t)
+        sc.prescribe_deck(ds)
+        xf = sc.data.xfrc_applied[sc.deck_body]
+        R = frames.rot_to_mj(ds.R)
+        w = frames.vec_to_mj(ds.omega_world)
+        I_w = R @ np.diag(sc.deck_inertia) @ R.T
+        tau = I_w @ frames.vec_to_mj(ds.alpha_world) + cross(w, I_w @ w)
+        force = sc.deck_mass * (frames.vec_to_mj(ds.acceleration) - sc.model.opt.gravity)
+        np.testing.assert_allclose(xf[3:], tau, rtol=1e-10, atol=1e-8)
+        np.testing.assert_allclose(xf[:3], force, rtol=1e-12)
+        np.testing.assert_allclose(sc.data.qvel[sc.deck_vadr + 3:sc.deck_vadr + 6], R.T @ w,
+                                   atol=1e-12)
