@@ -39,7 +39,9 @@ def test_receding_planner_lands():
 
 
 def test_impossible_request_is_waved_off_not_an_exception():
-    cfg = LandingConfig(touchdown_s=0.3, timing="fixed", max_time=25.0)
+    # 0.3 s to come down 10 m: even the retries of 6.3.1 (horizon + 1 s, later starts) cannot
+    # make it feasible within the linear-region limits (a 1.3 s touchdown from 2 m is feasible)
+    cfg = LandingConfig(touchdown_s=0.3, timing="fixed", max_time=30.0, hover_height=10.0)
     cfg = replace(cfg, approach_s=0.3)
     r = land(cfg)
     assert r["waved_off"] and not r["success"] and not r["safe"]
