@@ -83,6 +83,9 @@ class CascadeController:
         self._cos_trim = float(np.cos(u0[1]) * np.cos(u0[2]))
         tr = self.translational
         self._K_tr = np.hstack([-tr.L, tr.L_ff])  # eq. 4.40 on (xi, e, e_dot, s_ddot_ref)
+        self._dAd = tuple(map(tuple, self.diff.Ad.tolist()))
+        self._dBd = tuple(self.diff.Bd.tolist())
+        self._dCd = tuple(self.diff.Cd.tolist())
 
     def reset(self) -> None:
         self.translational.reset()
@@ -130,9 +133,17 @@ class CascadeController:
         y = (ph_r, th_r, ps_r)
         if not df.started:
             df.reset(np.array(y))
-        z = df.z
-        rate = (z @ df.Cd + df.Dd * np.array(y)).tolist()
-        df.z = z @ df.Ad.T + np.outer(y, df.Bd)
+        (a00, a01), (a10, a11) = self._dAd
+        b0, b1 = self._dBd
+        c0, c1 = self._dCd
+        dd = df.Dd
+        zl = df.z.tolist()
+        rate = []
+        znew = []
+        for (z0, z1), yi in zip(zl, y, strict=True):
+            rate.append(c0 * z0 + c1 * z1 + dd * yi)
+            znew.append((a00 * z0 + a01 * z1 + b0 * yi, a10 * z0 + a11 * z1 + b1 * yi))
+        df.z = np.array(znew)
         # attitude law: S = (Theta - Theta_ref, omega - Psi^-1 Theta_dot_ref) (eq. 4.20-4.22)
         r0, r1, r2 = rate
         w_ref0 = r0 - st * r2  # Psi^-1 of eq. 2.18
