@@ -80,10 +80,11 @@ def bench_landing() -> dict:
 
 
 def bench_render() -> dict:
+    """Frames per second with the video's default settings (no shadows), and with shadows."""
     from heli_mj.sinks.video import bench_render as b
 
-    r = b()
-    r.update({f"{k}_no_shadows": v for k, v in b(shadows=False).items()})
+    r = b(shadows=False)
+    r.update({f"{k}_shadows": v for k, v in b(shadows=True).items()})
     return r
 
 
@@ -101,7 +102,8 @@ def bench_video_landing() -> dict:
             r = land(LandingConfig(), sinks=[VideoSink(Path(tmp) / "v.mp4", fps=30,
                                                        size=(640, 480), shadows=shadows)])
             wall = time.perf_counter() - t0
-            key = "video_landing_realtime_factor" + ("" if shadows else "_no_shadows")
+            # the main key uses heli-mj land's defaults (shadows off)
+            key = "video_landing_realtime_factor" + ("_shadows" if shadows else "")
             out[key] = r["t_end"] / wall
     return out
 
