@@ -968,5 +968,6 @@ def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
                         "1 1 = the thesis's deck)")
     p.add_argument("--planner", choices=PLANNERS, default=LandingConfig().planner)
     p.add_argument("--timestep", type=finite("--timestep", 0.0002, 0.004), default=0.001,
-                   help="physics timestep, s (default 0.001; 0.002 halves the cost, see README)")
+                   help="physics timestep, s (default 0.001; 0.002 halves the cost but does not "
+                        "resolve bounces, see README)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")

@@ -110,7 +110,7 @@ def bench_video_landing() -> dict:
 
 def bench_campaign() -> dict:
     """Landings per minute (1 and 2 workers, Ray overhead) at the default 1 ms physics step,
-    and at 2 ms, where the Table 7.1 sweep's verdicts and worst figures agree within 1 %."""
+    and at 2 ms for comparison (touchdown figures agree, contact events do not: README)."""
     from heli_mj.campaign import bench_campaign as b
     from heli_mj.landing import LandingConfig
 
