@@ -147,9 +147,9 @@ def cmd_land(args) -> int:
         from heli_mj.plots import plot_run
 
         plot_run(trace, paths["plot"], plan=plan_for_plot(pilot))
-    r["files"] = {k: str(v) for k, v in paths.items()}
+    # the JSON result is exactly the MCAP's /touchdown message; file paths go to the human text
     args._emit(args, r, _verdict_lines(r) + "".join(
-        f"\n  {k}: {v}" for k, v in r["files"].items()))
+        f"\n  {k}: {v}" for k, v in paths.items()))
     return 0
 
 

@@ -102,3 +102,15 @@ def test_cli_land_interrupted_leaves_readable_outputs(tmp_path):
     assert n > 10
     frames = iio.imread(tmp_path / "landing.mp4", index=None)
     assert frames.shape[1:] == (240, 320, 3) and len(frames) > 3
+
+
+def test_cli_json_equals_the_mcap_touchdown_message(tmp_path):
+    from mcap.reader import make_reader
+
+    p = subprocess.run([sys.executable, "-m", "heli_mj.cli", "land", "--json", "--no-video",
+                        "--no-plot", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    with open(tmp_path / "landing.mcap", "rb") as f:
+        msgs = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(
+            topics=["/touchdown"])]
+    assert msgs == [json.loads(p.stdout)]
