@@ -90,7 +90,7 @@ def _verdict_lines(r: dict) -> str:
     return (
         f"{verdict}: touchdown at t = {r['t_touchdown']:.2f} s, v_norm {r['v_norm']:.3f} m/s, "
         f"v_par {r['v_par']:.3f} m/s, s_e {100 * r['s_e']:.2f} cm, alpha_e "
-        f"{r['alpha_e_deg']:.2f} deg (thesis limits 0.47, 0.4, 20, 10)"
+        f"{r['alpha_e_deg']:.2f} deg (thesis limits: 0.47 m/s, 0.4 m/s, 20 cm, 10 deg)"
         + (f"; events: {', '.join(flags)}" if flags else "")
     )
 
