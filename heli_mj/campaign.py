@@ -920,7 +920,8 @@ def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
     """Register `heli-mj campaign` through cli.py's `add(name, func, help)` helper."""
 
     def cmd_campaign(args) -> int:
-        base = LandingConfig(planner=args.planner, timestep=args.timestep)
+        base = LandingConfig(planner=args.planner, timestep=args.timestep,
+                             prediction_s=args.prediction)
         s = run_campaign(
             args.n, workers=args.workers, seed=args.seed, out_dir=args.out,
             backend=args.backend, ray_address=args.ray_address, max_gust=args.max_gust,
@@ -967,6 +968,8 @@ def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
                    help="range of the eq. 6.1 amplitude multiplier (default 0.2 1.2; "
                         "1 1 = the thesis's deck)")
     p.add_argument("--planner", choices=PLANNERS, default=LandingConfig().planner)
+    p.add_argument("--prediction", type=finite("--prediction", 2.0, 60.0), default=13.0,
+                   help="how far ahead the deck motion is known, s (6.1: at least 4 s)")
     p.add_argument("--timestep", type=finite("--timestep", 0.0002, 0.004), default=0.001,
                    help="physics timestep, s (default 0.001; 0.002 halves the cost but does not "
                         "resolve bounces, see README)")
