@@ -41,6 +41,8 @@ class LandingConfig:
     # how far ahead the deck's motion is known (6.1 assumes at least 4 s): the touchdown time
     # is chosen, and planned to, within this horizon; the touchdown plan is shortened to fit
     prediction_s: float = 13.0
+    quiet_tilt_deg: float = 3.0  # short prediction: start when the deck H ahead is this level
+    max_wait_s: float = 30.0  # ... or after hovering this long
     # plan reconstruction (6.2.1): "foh" is the thesis's first-order hold; "hermite" also uses
     # the planned velocities, removing the 10 Hz ripple FOH puts in the acceleration reference
     reference_hold: str = "hermite"
@@ -137,25 +139,47 @@ class LandingPilot:
         if self._sim is not None:
             self._sim.emit(f"waved off: {reason}")
 
-    def choose_touchdown_time(self, t: float) -> float:
-        """Earliest-best t_m: the predicted deck's tilt (angle of its normal from the vertical)
-        plus a small rate term, minimised over [t + touchdown_s, t + touchdown_s + window_s]."""
+    def _horizon(self) -> float:
+        """Touchdown horizon: touchdown_s, shortened to fit the deck prediction."""
+        return min(self.cfg.touchdown_s, self.cfg.prediction_s - 0.02)
+
+    def _quiet_score(self, tk: float) -> tuple[float, float]:
+        """(tilt of the predicted deck normal from the vertical (rad), tilt + 0.05 |omega|)."""
+        ds = self.deck.state(float(tk))
+        tilt = float(np.arccos(np.clip(-ds.normal_up[2], -1.0, 1.0)))
+        return tilt, tilt + 0.05 * float(np.linalg.norm(ds.omega_world))
+
+    def choose_touchdown_time(self, t: float) -> float | None:
+        """t_m for a touchdown phase starting now, or None to keep hovering.
+
+        "fixed": t + touchdown_s (the thesis). "quiescent" with a long prediction (at least
+        touchdown_s + window_s): the most nearly level predicted deck (tilt plus a small rate
+        term) within [t + touchdown_s, t + touchdown_s + window_s]. With a shorter prediction
+        the window does not fit: the helicopter holds the hover until the deck predicted one
+        horizon ahead is at a quiet minimum (tilt below `quiet_tilt_deg` and no longer falling),
+        or until `max_wait_s` has passed."""
         cfg = self.cfg
-        t_lo = t + min(cfg.touchdown_s, cfg.prediction_s)
+        H = self._horizon()
+        t_lo = t + H
         if cfg.timing == "fixed":
             return t_lo
-        t_hi = min(t_lo + cfg.window_s, t + cfg.prediction_s)
-        ts = np.arange(t_lo, max(t_hi, t_lo + 0.005), 0.01)
-        score = np.empty(len(ts))
-        for i, tk in enumerate(ts):
-            ds = self.deck.state(float(tk))
-            tilt = np.arccos(np.clip(-ds.normal_up[2], -1.0, 1.0))
-            score[i] = tilt + 0.05 * np.linalg.norm(ds.omega_world)
-        return float(ts[int(np.argmin(score))])
+        if cfg.prediction_s - H >= cfg.window_s - 1e-9:
+            ts = np.arange(t_lo, t_lo + cfg.window_s, 0.01)
+            score = [self._quiet_score(tk)[1] for tk in ts]
+            return float(ts[int(np.argmin(score))])
+        if t - self.t_touchdown_plan >= cfg.max_wait_s:
+            return t_lo
+        tilt, s0 = self._quiet_score(t_lo)
+        _, s1 = self._quiet_score(min(t_lo + 0.01, t + cfg.prediction_s))
+        if tilt <= np.radians(cfg.quiet_tilt_deg) and s1 >= s0:
+            return t_lo
+        return None
 
     def _begin_touchdown(self, t: float, x: np.ndarray) -> None:
         Ts = self.cfg.mpc.Ts
         t_m = self.choose_touchdown_time(t)
+        if t_m is None:  # keep hovering; look again at the next control step
+            return
         m = int(np.floor((t_m - t) / Ts + 1e-9))
         t0 = t_m - m * Ts
         plan = self._solve(plan_touchdown, self.planner, x, t0, self.deck,

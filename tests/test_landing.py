@@ -114,3 +114,18 @@ def test_cli_json_equals_the_mcap_touchdown_message(tmp_path):
         msgs = [json.loads(m.data) for _, _, m in make_reader(f).iter_messages(
             topics=["/touchdown"])]
     assert msgs == [json.loads(p.stdout)]
+
+
+def test_short_deck_prediction_waits_for_a_quiet_deck():
+    """With the deck known only 5 s ahead (6.1 assumes >= 4 s) there is no window to choose
+    t_m from: the helicopter holds the hover until the deck predicted one horizon ahead is
+    level, then lands."""
+    import numpy as np
+
+    from heli_mj.deck import SinusoidDeck
+
+    cfg = LandingConfig(dt_pf=1.0, prediction_s=5.0)
+    r = land(cfg)
+    assert r["safe"], r
+    ds = SinusoidDeck(dt_pf=1.0).state(r["t_m"])
+    assert np.degrees(np.arccos(-ds.normal_up[2])) < cfg.quiet_tilt_deg
