@@ -12,7 +12,22 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
 
-ASSETS_DIR = Path(__file__).resolve().parent.parent / "assets"
+def _assets_dir() -> Path:
+    """assets/ of the source tree (editable install), else the copy a regular install puts
+    under <prefix>/share/heli_mj/assets (pyproject's data-files)."""
+    import sys
+
+    here = Path(__file__).resolve().parent.parent / "assets"
+    if (here / "scene.xml").exists():
+        return here
+    for base in (sys.prefix, sys.base_prefix):
+        cand = Path(base) / "share" / "heli_mj" / "assets"
+        if (cand / "scene.xml").exists():
+            return cand
+    return here
+
+
+ASSETS_DIR = _assets_dir()
 
 
 class HeliMjError(ValueError):
