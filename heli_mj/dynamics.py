@@ -15,21 +15,6 @@ NX = 12
 NU = 4
 
 
-def rot_x(phi: float) -> np.ndarray:
-    c, s = np.cos(phi), np.sin(phi)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_y(theta: float) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_z(psi: float) -> np.ndarray:
-    c, s = np.cos(psi), np.sin(psi)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
 def rotation(euler: np.ndarray) -> np.ndarray:
     """R = R_psi R_theta R_phi, body FRD -> NED (eq. 2.7-2.10), multiplied out."""
     phi, theta, psi = euler

@@ -146,13 +146,7 @@ def xdot_from_mj(x: np.ndarray, qacc6: np.ndarray) -> np.ndarray:
 
 
 def rotor_ctrl_floats(w: tuple) -> tuple:
-    """`rotor_ctrl` for the float wrench of `rotor.rotor_wrench_floats` (FRD -> FLU)."""
+    """Rotor wrench (`rotor.rotor_wrench_floats`, body FRD) -> the 7 site-motor controls
+    (site frame = body FLU)."""
     fx, fy, fz, mx, my, mz, ty = w
     return (fx, -fy, -fz, mx, -my, -mz, -ty)
-
-
-def rotor_ctrl(main_force_frd, main_moment_frd, tail_force_frd, out: np.ndarray) -> None:
-    """Rotor wrench (body FRD) -> the 7 site-motor controls (site frame = body FLU)."""
-    out[0:3] = body_to_flu(main_force_frd)
-    out[3:6] = body_to_flu(main_moment_frd)
-    out[6] = -tail_force_frd[1]  # FRD y -> FLU y

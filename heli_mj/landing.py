@@ -61,8 +61,7 @@ class LandingConfig:
     judge: TouchdownConfig = field(default_factory=TouchdownConfig)
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        return d
+        return asdict(self)
 
 
 class LandingPilot:
@@ -74,7 +73,6 @@ class LandingPilot:
         self.deck = deck
         self.cascade = CascadeController(params, dt, cfg.cascade)
         self.planner = TrajectoryPlanner(params, cfg.mpc)
-        self.trim = trim(params)
         self.phase = "approach"
         self.plan: Plan | None = None
         self.plans: list = []  # (phase, t, positions) of every adopted plan
@@ -244,8 +242,7 @@ class LandingPilot:
         elif self.phase == "touchdown" and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
         pos, vel, acc = self.ref_fn(t)
-        yaw = None
-        u = self.cascade.command(x, pos, vel, acc, yaw)
+        u = self.cascade.command(x, pos, vel, acc)
         c = self.cascade
         self._ref = Reference(pos, vel, acc, c.last_euler_ref.copy(),
                               c.last_euler_rate_ref.copy())

@@ -60,19 +60,6 @@ EUL = slice(6, 9)
 RATE = slice(9, 12)
 
 
-def _rotation_jacobian(euler: np.ndarray) -> np.ndarray:
-    """dR/dphi, dR/dtheta, dR/dpsi of R = R_psi R_theta R_phi (eq. 2.10), shape (3, 3, 3)."""
-    phi, theta, psi = euler
-    Rx, Ry, Rz = dynamics.rot_x(phi), dynamics.rot_y(theta), dynamics.rot_z(psi)
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp_ = np.cos(psi), np.sin(psi)
-    dRx = np.array([[0, 0, 0], [0, -sf, -cf], [0, cf, -sf]])
-    dRy = np.array([[-st, 0, ct], [0, 0, 0], [-ct, 0, -st]])
-    dRz = np.array([[-sp_, -cp, 0], [cp, -sp_, 0], [0, 0, 0]])
-    return np.stack([Rz @ Ry @ dRx, Rz @ dRy @ Rx, dRz @ Ry @ Rx])
-
-
 def _rotation_batch(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """R(Theta_k) and dR/dTheta_i for a batch of Euler angles E (K, 3), vectorised."""
     K = len(E)

@@ -64,7 +64,6 @@ class Scene:
             [int(m.actuator_ctrladr[m.actuator(n).id]) if hasattr(m, "actuator_ctrladr")
              else m.actuator(n).id for n in ROTOR_ACTUATORS]
         )
-        self._ctrl = np.zeros(7)
         self.skid_geoms = tuple(m.geom(n).id for n in SKID_GEOMS)
         self.tail_geoms = tuple(m.geom(n).id for n in TAIL_GEOMS)
         self.deck_geom = m.geom("deck").id

@@ -108,7 +108,6 @@ class Simulation:
         self.observers = list(observers or [])
         self.config = dict(config or {})
         self.u = np.zeros(4)
-        self.u_on = False
         self.stop_requested = False
         self.stop_reason = ""
         self.k = 0
@@ -145,7 +144,6 @@ class Simulation:
         x = sc.heli_state()
         if self.k % self.control_every == 0:
             u = self.pilot.command(t, x, ds)
-            self.u_on = u is not None
             self.u = _ZERO4 if u is None else np.asarray(u, dtype=float)
             sc.apply_rotor(u)
         if self.wind is None:

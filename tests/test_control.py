@@ -94,12 +94,11 @@ def test_fast_cascade_equals_the_composed_controllers():
     rng = np.random.default_rng(5)
     cfg = CascadeConfig(tilt_compensation=True)
     fast, ref = CascadeController(P, 0.001, cfg), CascadeController(P, 0.001, cfg)
-    for k in range(300):
+    for _ in range(300):
         x = rng.normal(scale=[1, 1, 1, 1, 1, 1, 0.3, 0.3, 0.5, 0.5, 0.5, 0.5])
         pos, vel, acc = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
-        yaw = None if k % 2 else float(rng.normal())
-        np.testing.assert_allclose(fast.command(x, pos, vel, acc, yaw),
-                                   ref.command_reference(x, pos, vel, acc, yaw),
+        np.testing.assert_allclose(fast.command(x, pos, vel, acc),
+                                   ref.command_reference(x, pos, vel, acc),
                                    rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(fast.last_euler_rate_ref, ref.last_euler_rate_ref,
                                    rtol=1e-12, atol=1e-12)

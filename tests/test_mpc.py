@@ -270,3 +270,19 @@ def test_clearance_points_stay_above_the_deck_exactly(plans, planner, dt_pf):
     R = rotation(plan.x[-1, 6:9])
     h = [ds.normal_up @ (plan.x[-1, 0:3] + R @ r - ds.position) for r in CLEARANCE_POINTS[:4]]
     np.testing.assert_allclose(h, 0.0, atol=1e-6)
+
+
+def test_rotation_batch_and_its_jacobian():
+    """R(Theta) and dR/dTheta used by the clearance rows, against eq. 2.10 and differences."""
+    from heli_mj.dynamics import rotation
+
+    E = np.random.default_rng(4).uniform(-1.0, 1.0, (6, 3))
+    R, J = mpc._rotation_batch(E)
+    h = 1e-6
+    for k, e in enumerate(E):
+        np.testing.assert_allclose(R[k], rotation(e), atol=1e-14)
+        for i in range(3):
+            d = np.zeros(3)
+            d[i] = h
+            np.testing.assert_allclose(J[k, i], (rotation(e + d) - rotation(e - d)) / (2 * h),
+                                       atol=1e-8)

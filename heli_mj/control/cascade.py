@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import cont2discrete
+from scipy.signal import cont2discrete, tf2ss
 
 from heli_mj.control.attitude import THESIS_POLES, AttitudeController
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
@@ -34,11 +34,7 @@ class Differentiator:
     """s / (1 + T s)^2 per channel, discretized with scipy (bilinear) at the control rate."""
 
     def __init__(self, dt: float, T: float, n: int = 3):
-        num = [1.0, 0.0]
-        den = [T * T, 2 * T, 1.0]
-        from scipy.signal import tf2ss
-
-        A, B, C, D = tf2ss(num, den)
+        A, B, C, D = tf2ss([1.0, 0.0], [T * T, 2 * T, 1.0])
         Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="bilinear")
         self.Ad, self.Bd, self.Cd, self.Dd = Ad, Bd[:, 0], Cd[0], float(Dd[0, 0])
         self.A_c, self.B_c, self.C_c = A, B, C  # continuous form (for the eq. 5.10 analysis)
@@ -99,13 +95,12 @@ class CascadeController:
         pos_ref: np.ndarray,
         vel_ref: np.ndarray,
         acc_ref: np.ndarray,
-        yaw_ref: float | None = None,
     ) -> np.ndarray:
         """One control step. The same equations as `command_reference` (which composes the
         controller classes' own calls), written with floats for the 1 kHz loop; a test checks
         that both agree."""
         if self.diff2 is not None or not self.config.rate_reference:
-            return self.command_reference(x, pos_ref, vel_ref, acc_ref, yaw_ref)
+            return self.command_reference(x, pos_ref, vel_ref, acc_ref)
         tr, att, df = self.translational, self.attitude, self.diff
         xs = x.tolist()
         p0, p1, p2 = pos_ref.tolist()
@@ -127,8 +122,6 @@ class CascadeController:
             T_M = T_M * self._cos_trim / max(cf * ct, 0.5)
         lo, hi = self.config.T_M_limits
         T_M = min(max(T_M, lo), hi)
-        if yaw_ref is not None:  # beyond the thesis: the plan's yaw (translation cannot set it)
-            ps_r += yaw_ref - tr.u0[3]
         # differentiator s/(1 + T s)^2 per channel (4.3.6)
         y = (ph_r, th_r, ps_r)
         if not df.started:
@@ -159,7 +152,7 @@ class CascadeController:
         self.last_T_M = T_M
         return np.array((ua, ub, T_M, uT))
 
-    def command_reference(self, x, pos_ref, vel_ref, acc_ref, yaw_ref=None) -> np.ndarray:
+    def command_reference(self, x, pos_ref, vel_ref, acc_ref) -> np.ndarray:
         """The cascade composed from the controller classes (readable reference)."""
         u_tr = self.translational(x, pos_ref, vel_ref, acc_ref, self.dt)
         T_M = u_tr[0]
@@ -169,8 +162,6 @@ class CascadeController:
         lo, hi = self.config.T_M_limits
         T_M = min(max(float(T_M), lo), hi)
         euler_ref = u_tr[1:4].copy()
-        if yaw_ref is not None:
-            euler_ref[2] += yaw_ref - self.translational.u0[3]
         euler_rate_ref = self.diff(euler_ref)  # 4.3.6
         if not self.config.rate_reference:
             euler_rate_ref = np.zeros(3)
