@@ -13,7 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
-from heli_mj.dynamics import cross, rotation
+from heli_mj.dynamics import body_rates, cross, rotation
 
 
 @dataclass(frozen=True)
@@ -43,11 +43,9 @@ class DeckState:
 
     @cached_property
     def omega_body(self) -> np.ndarray:
-        """Psi^-1(Theta) Theta_dot (eq. 2.18), written out."""
+        """Psi^-1(Theta) Theta_dot (eq. 2.18)."""
         phi, theta, _ = self.euler.tolist()
-        dphi, dth, dpsi = self.euler_rate.tolist()
-        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
-        return np.array([dphi - dpsi * st, dth * cf + dpsi * sf * ct, -dth * sf + dpsi * cf * ct])
+        return np.array(body_rates(phi, theta, *self.euler_rate.tolist()))
 
     @cached_property
     def omega_world(self) -> np.ndarray:

@@ -6,10 +6,12 @@ omega = (p, q, r) body FRD angular velocity (rad/s). Inputs u = (a, b, T_M, T_T)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from heli_mj.params import HeliParams
-from heli_mj.rotor import body_wrench
+from heli_mj.rotor import rotor_wrench
 
 NX = 12
 NU = 4
@@ -50,11 +52,26 @@ def psi_matrix(euler: np.ndarray) -> np.ndarray:
     return np.array([[1, sp * tt, cp * tt], [0, cp, -sp], [0, sp / ct, cp / ct]])
 
 
+def body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
+               ) -> tuple[float, float, float]:
+    """(p, q, r) = Psi^-1(Theta) Theta_dot (eq. 2.18) with floats, for the hot loops."""
+    sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+    return (dphi - dpsi * st, dtheta * cf + dpsi * sf * ct, -dtheta * sf + dpsi * cf * ct)
+
+
 def psi_inverse(euler: np.ndarray) -> np.ndarray:
     """Psi^-1 of eq. 2.18: omega = Psi^-1 Theta_dot."""
     phi, theta, _ = euler
     sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
     return np.array([[1, 0, -st], [0, cp, sp * ct], [0, -sp, cp * ct]])
+
+
+def body_wrench(params: HeliParams, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Total rotor force and moment about the centre of gravity, body FRD (eq. 4.47)."""
+    w = rotor_wrench(params, u)
+    force = w.main_force + w.tail_force
+    moment = cross(params.p_main, w.main_force) + cross(params.p_tail, w.tail_force) + w.main_moment
+    return force, moment
 
 
 def f(

@@ -13,7 +13,7 @@ import math
 import mujoco
 import numpy as np
 
-from heli_mj.dynamics import euler_from_rotation, psi_matrix, rotation
+from heli_mj.dynamics import body_rates, euler_from_rotation, psi_matrix, rotation
 
 M = np.diag([1.0, -1.0, -1.0])
 _MV = np.array([1.0, -1.0, -1.0])
@@ -103,9 +103,7 @@ def deck_to_mj(ds) -> tuple[tuple, tuple, tuple, tuple]:
     dphi, dth, dpsi = ds.euler_rate.tolist()
     ddphi, ddth, ddpsi = ds.euler_acc.tolist()
     sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
-    p = dphi - dpsi * st  # (p, q, r) = Psi^-1 Theta_dot, FRD
-    q = dth * cf + dpsi * sf * ct
-    r = -dth * sf + dpsi * cf * ct
+    p, q, r = body_rates(phi, theta, dphi, dth, dpsi)  # FRD
     dp = ddphi - ddpsi * st - dpsi * dth * ct
     dq = ddth * cf - dth * dphi * sf + ddpsi * sf * ct + dpsi * (dphi * cf * ct - dth * sf * st)
     dr = (-ddth * sf - dth * dphi * cf + ddpsi * cf * ct

@@ -389,7 +389,7 @@ class Plan:
                 p_tail[i, :3] = ds.position + (self.skid_offset - depth) * n_up
                 pd_tail[i, :3] = (
                     ds.velocity
-                    + (self.skid_offset - depth) * _cross(ds.omega_world, n_up)
+                    + (self.skid_offset - depth) * dynamics.cross(ds.omega_world, n_up)
                     - (self.sink_rate if sinking else 0.0) * n_up
                 )
                 p_tail[i, 3:] = ds.euler
@@ -438,12 +438,6 @@ class Plan:
     def euler_rates(self) -> np.ndarray:
         """Theta_dot = Psi(Theta) omega at the plan's samples (eq. 2.19)."""
         return np.stack([dynamics.psi_matrix(x[EUL]) @ x[RATE] for x in self.x])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
 
 
 @lru_cache(maxsize=8)

@@ -18,12 +18,6 @@ import numpy as np
 from heli_mj.params import HeliParams
 
 
-def _cross(a, b):
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
 @dataclass(frozen=True)
 class RotorWrench:
     """Forces (N) and moments (N m) in body FRD.
@@ -64,18 +58,6 @@ def rotor_wrench_floats(params: HeliParams, a: float, b: float, T_M: float, T_T:
     (main force xyz, main couple xyz, tail force y), body FRD."""
     sa, ca, sb, cb = math.sin(a), math.cos(a), math.sin(b), math.cos(b)
     nx, ny, nz = -sa * cb, sb, -ca * cb
-    Q = params.C_M * abs(T_M) ** 1.5 + params.D_M
+    Q = reaction_torque(params, T_M)
     K = params.K_beta
     return (T_M * nx, T_M * ny, T_M * nz, Q * nx + K * b, Q * ny + K * a, Q * nz, -T_T)
-
-
-def body_wrench(params: HeliParams, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Total rotor force and moment about the centre of gravity, body FRD (eq. 4.47)."""
-    w = rotor_wrench(params, u)
-    force = w.main_force + w.tail_force
-    moment = (
-        _cross(params.p_main, w.main_force)
-        + _cross(params.p_tail, w.tail_force)
-        + w.main_moment
-    )
-    return force, moment

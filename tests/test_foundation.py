@@ -10,8 +10,9 @@ from scipy.differentiate import jacobian as fd_jacobian
 
 from heli_mj import HeliMjError, dynamics, frames, trim
 from heli_mj.deck import SinusoidDeck
+from heli_mj.dynamics import body_wrench
 from heli_mj.params import HeliParams
-from heli_mj.rotor import body_wrench, reaction_torque, thrust_axis
+from heli_mj.rotor import reaction_torque, thrust_axis
 from heli_mj.scene import Scene
 from heli_mj.sim import Simulation
 

@@ -11,6 +11,7 @@ from scipy.signal import cont2discrete, tf2ss
 
 from heli_mj.control.attitude import THESIS_POLES, AttitudeController
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
+from heli_mj.dynamics import body_rates
 from heli_mj.params import HeliParams
 
 
@@ -117,9 +118,8 @@ class CascadeController:
         S = np.array((i0, i1, i2, e0, e1, e2, xs[3] - v0, xs[4] - v1, xs[5] - v2, a0, a1, a2))
         T_M, ph_r, th_r, ps_r = (self._K_tr @ S + tr.u0).tolist()  # eq. 4.40
         phi, theta = xs[6], xs[7]
-        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
         if self.config.tilt_compensation:
-            T_M = T_M * self._cos_trim / max(cf * ct, 0.5)
+            T_M = T_M * self._cos_trim / max(math.cos(phi) * math.cos(theta), 0.5)
         lo, hi = self.config.T_M_limits
         T_M = min(max(T_M, lo), hi)
         # differentiator s/(1 + T s)^2 per channel (4.3.6)
@@ -138,10 +138,7 @@ class CascadeController:
             znew.append((a00 * z0 + a01 * z1 + b0 * yi, a10 * z0 + a11 * z1 + b1 * yi))
         df.z = np.array(znew)
         # attitude law: S = (Theta - Theta_ref, omega - Psi^-1 Theta_dot_ref) (eq. 4.20-4.22)
-        r0, r1, r2 = rate
-        w_ref0 = r0 - st * r2  # Psi^-1 of eq. 2.18
-        w_ref1 = cf * r1 + sf * ct * r2
-        w_ref2 = -sf * r1 + cf * ct * r2
+        w_ref0, w_ref1, w_ref2 = body_rates(phi, theta, *rate)  # Psi^-1 of eq. 2.18
         tau, pi = 2 * math.pi, math.pi
         Sa = np.array(((phi - ph_r + pi) % tau - pi, (theta - th_r + pi) % tau - pi,
                        (xs[8] - ps_r + pi) % tau - pi,
