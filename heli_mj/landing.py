@@ -6,6 +6,8 @@ the cascaded controller tracking its translational reference, and the contact ju
 from __future__ import annotations
 
 import time
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -15,6 +17,7 @@ from heli_mj.deck import DeckMotion, DeckState, SinusoidDeck
 from heli_mj.mpc import MPCConfig, Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.params import HeliParams
 from heli_mj.rotor import reaction_torque
+from heli_mj.scenarios import TrajectoryPilot
 from heli_mj.scene import Scene, SceneConfig
 from heli_mj.sim import Reference, Simulation, run_with_sinks
 from heli_mj.touchdown import TouchdownConfig, TouchdownJudge
@@ -86,12 +89,12 @@ class LandingPilot:
         self.t_m: float | None = None
         self.t_touchdown: float | None = None
         self._next_replan = np.inf
-        self._ref: Reference | None = None
+        # the cascade tracking whatever plan reference is current
+        self._track = TrajectoryPilot(self.cascade, lambda t: self.ref_fn(t))
         self._sim: Simulation | None = None
         self._u_at_touchdown = None
         self.stop_at = np.inf
-        mean = np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
-        self.hover_point = mean + np.array([0.0, 0.0, -cfg.hover_height])
+        self.hover_point = _deck_mean(deck) + np.array([0.0, 0.0, -cfg.hover_height])
 
     # -- planning ---------------------------------------------------------------------
     def _adopt(self, plan: Plan, t: float, continuous: bool = False) -> None:
@@ -232,7 +235,6 @@ class LandingPilot:
                 self._u_at_touchdown = self.cascade.last_T_M
             T_M = s * self._u_at_touchdown
             T_T = reaction_torque(self.params, T_M) / -self.params.x_t
-            self._ref = None
             return np.array([0.0, 0.0, T_M, T_T])
         if self.phase == "approach" and self.t_touchdown_plan is not None:
             if self.plan is not None and t >= self.plan.t_end:
@@ -241,19 +243,19 @@ class LandingPilot:
             self._begin_touchdown(t, x)
         elif self.phase == "touchdown" and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
-        pos, vel, acc = self.ref_fn(t)
-        u = self.cascade.command(x, pos, vel, acc)
-        c = self.cascade
-        self._ref = Reference(pos, vel, acc, c.last_euler_ref.copy(),
-                              c.last_euler_rate_ref.copy())
-        return u
+        return self._track.command(t, x, deck)
 
-    def reference(self):
-        return self._ref
+    def reference(self) -> Reference | None:
+        return None if self.phase == "settle" else self._track.reference()
 
     def observe(self, sim: Simulation, rec) -> None:
         if sim.t >= self.stop_at:
             sim.request_stop("waved off")
+
+
+def _deck_mean(deck: DeckMotion) -> np.ndarray:
+    """The deck's mean position (NED); start points and the hover are relative to it."""
+    return np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
 
 
 def make_deck(cfg: LandingConfig) -> DeckMotion:
@@ -294,8 +296,7 @@ def fly(
                      sinks=sinks, observers=[judge],
                      config={"landing": cfg.to_dict(), "seed": cfg.seed})
     x0 = trim(params).x0.copy()
-    mean = np.asarray(getattr(deck, "mean_position", (0.0, 0.0, 0.0)), dtype=float)
-    x0[0:3] = mean + np.asarray(cfg.start, dtype=float)
+    x0[0:3] = _deck_mean(deck) + np.asarray(cfg.start, dtype=float)
     sim.init_state(x0)
     wall0 = time.perf_counter()
     pilot.start(sim, x0)
@@ -369,17 +370,9 @@ def sweep(base: LandingConfig | None = None, workers: int = 1, progress=None) ->
     base = base or LandingConfig()
     jobs = [(dt, base) for dt in sorted(THESIS_TABLE_7_1)]
     rows = []
-    if workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(workers) as ex:
-            for r in ex.map(_sweep_one, jobs):
-                rows.append(r)
-                if progress:
-                    progress(len(rows), len(jobs))
-    else:
-        for j in jobs:
-            rows.append(_sweep_one(j))
+    with ProcessPoolExecutor(workers) if workers > 1 else nullcontext() as ex:
+        for r in (ex.map if ex else map)(_sweep_one, jobs):
+            rows.append(r)
             if progress:
                 progress(len(rows), len(jobs))
 

@@ -36,7 +36,7 @@ class TrajectoryPilot:
         pos, vel, acc = self.trajectory(t)
         u = self.cascade.command(x, pos, vel, acc)
         c = self.cascade
-        self._ref = Reference(pos, vel, acc, c.last_euler_ref.copy(), c.last_euler_rate_ref.copy())
+        self._ref = Reference(pos, vel, acc, c.last_euler_ref, c.last_euler_rate_ref)
         return u
 
     def reference(self):

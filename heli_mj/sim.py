@@ -17,7 +17,6 @@ from heli_mj.dynamics import drag_force, rotation
 from heli_mj.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
 from heli_mj.scene import Scene
 
-_SKID_X, _SKID_Y, _SKID_Z = SKID_HALF_LENGTH, SKID_HALF_TRACK, SKID_BOTTOM
 _ZERO3 = np.zeros(3)
 _ZERO3.flags.writeable = False
 _ZERO4 = np.zeros(4)
@@ -178,7 +177,7 @@ class Simulation:
         n_up = ds.normal_up
         n_b = rotation(x[6:9]).T @ n_up
         h = float((x[0:3] - ds.position) @ n_up) + (
-            -_SKID_X * abs(n_b[0]) - _SKID_Y * abs(n_b[1]) + _SKID_Z * n_b[2])
+            -SKID_HALF_LENGTH * abs(n_b[0]) - SKID_HALF_TRACK * abs(n_b[1]) + SKID_BOTTOM * n_b[2])
         plan_t, plan = (None, None)
         if self._plan is not None:
             plan_t, plan = self._plan
