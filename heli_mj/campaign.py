@@ -879,21 +879,6 @@ def bench_campaign(n: int = 6, base: LandingConfig | None = None, seed: int = 0,
     return out
 
 
-def _int_arg(name: str, lo: int):
-    import argparse
-
-    def conv(s: str) -> int:
-        try:
-            v = int(s)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {s!r}") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"{name}={s} is out of range: allowed >= {lo}")
-        return v
-
-    return conv
-
-
 def _list_arg(name: str, choices: tuple | None = None, conv=str):
     import argparse
 
@@ -918,6 +903,7 @@ def _list_arg(name: str, choices: tuple | None = None, conv=str):
 
 def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
     """Register `heli-mj campaign` through cli.py's `add(name, func, help)` helper."""
+    from heli_mj.cli import int_arg
 
     def cmd_campaign(args) -> int:
         base = LandingConfig(planner=args.planner, timestep=args.timestep,
@@ -946,10 +932,10 @@ def add_campaign_command(sub, add, finite, emit, params_fn) -> None:
     p = add("campaign", cmd_campaign,
             "Monte-Carlo landings: random deck phase, start, deck motion and gusts "
             "(resumable; results.jsonl, summary.json, envelope.png)")
-    p.add_argument("-n", type=_int_arg("-n", 1), default=100, help="landings (default 100)")
-    p.add_argument("--workers", type=_int_arg("--workers", 1), default=os.cpu_count() or 1,
+    p.add_argument("-n", type=int_arg("-n", 1), default=100, help="landings (default 100)")
+    p.add_argument("--workers", type=int_arg("--workers", 1), default=os.cpu_count() or 1,
                    help="worker processes / local Ray CPUs (default: all cores)")
-    p.add_argument("--seed", type=_int_arg("--seed", 0), default=0)
+    p.add_argument("--seed", type=int_arg("--seed", 0), default=0)
     p.add_argument("--out", default="campaign", metavar="DIR",
                    help="output directory; an existing campaign there is resumed")
     p.add_argument("--backend", choices=BACKENDS, default="local")

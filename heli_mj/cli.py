@@ -37,6 +37,21 @@ def _finite(name: str, lo: float | None = None, hi: float | None = None, open_lo
     return conv
 
 
+def int_arg(name: str, lo: int):
+    """argparse type: an integer >= lo, with a one-line message naming the option."""
+
+    def conv(s: str) -> int:
+        try:
+            v = int(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {s!r}") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{name}={s} is out of range: allowed >= {lo}")
+        return v
+
+    return conv
+
+
 def _params(args):
     from heli_mj.params import HeliParams
 

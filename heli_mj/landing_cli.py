@@ -42,21 +42,6 @@ def _size(s: str) -> tuple[int, int]:
     return w, h
 
 
-def _positive_int(name: str):
-    import argparse
-
-    def conv(s: str) -> int:
-        try:
-            v = int(s)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {s!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name}={v} is out of range: allowed >= 1")
-        return v
-
-    return conv
-
-
 def _writable_dir(path: Path) -> Path:
     """Create the output folder and prove it is writable before anything is simulated."""
     try:
@@ -183,6 +168,7 @@ def cmd_sweep(args) -> int:
 
 
 def add_commands(sub, add, finite, emit, params_fn) -> None:
+    from heli_mj.cli import int_arg
     from heli_mj.landing import DEFAULT_PLANNER, PLANNERS
 
     def common(p):
@@ -223,7 +209,7 @@ def add_commands(sub, add, finite, emit, params_fn) -> None:
     p.set_defaults(_emit=emit, _params_fn=params_fn)
     p = add("sweep", cmd_sweep, "the 14 landings of Table 7.1")
     common(p)
-    p.add_argument("--workers", type=_positive_int("--workers"),
+    p.add_argument("--workers", type=int_arg("--workers", 1),
                    default=min(2, os.cpu_count() or 1))
     p.set_defaults(_emit=emit)
     try:
