@@ -19,8 +19,10 @@ class TraceSink:
     NaN where the pilot gave none), deck_pos / deck_vel / deck_euler / deck_normal (N, 3),
     height (N), v_normal (closing speed along the deck normal, + towards the deck), v_parallel
     (N), contact_force (N), heli_pos_mj (N, 3), heli_quat_mj (N, 4), phase (list of N str),
-    events [(t, name)], plans [(t, plan_t, plan)], result (the dict given to finish) and
-    touchdown_t (first "touchdown" event).
+    events [(t, name)], plans [(t, plan_t, plan)], result (the dict given to finish),
+    touchdown_t (first "touchdown" event), config (the simulation's config dict) and deck_mean
+    (3, the deck motion's mean pad position, NED; zeros for a deck without one), the origin of
+    the deck's heave.
     """
 
     _VEC = ("x", "u", "ref_pos", "ref_vel", "ref_euler", "ref_omega", "deck_pos", "deck_vel",
@@ -38,12 +40,15 @@ class TraceSink:
         self.result: dict | None = None
         self.touchdown_t: float | None = None
         self.config: dict = {}
+        self.deck_mean = np.zeros(3)
         self._k = 0
         self._cache: dict[str, np.ndarray] = {}
 
     # -- Sink protocol -----------------------------------------------------------------------
     def start(self, sim) -> None:
         self.config = dict(getattr(sim, "config", {}) or {})
+        mean = getattr(getattr(sim, "deck", None), "mean_position", None)
+        self.deck_mean = np.zeros(3) if mean is None else np.array(mean, dtype=float)
 
     def step(self, rec) -> None:
         for ev in rec.events:
