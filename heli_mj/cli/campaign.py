@@ -21,6 +21,19 @@ from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.world.seastate import SEA_STATES
 
 
+def _bins_arg(s: str) -> tuple[int, int]:
+    """argparse type of --bins: N or NX,NY, integers in 1..50."""
+    import argparse
+
+    try:
+        vals = [int(v) for v in s.split(",")]
+    except ValueError:
+        vals = []
+    if len(vals) not in (1, 2) or not all(1 <= v <= 50 for v in vals):
+        raise argparse.ArgumentTypeError(f"--bins {s}: give N or NX,NY, integers in 1..50")
+    return (vals[0], vals[-1])
+
+
 def register(add) -> None:
     """Add `heli-mj campaign` through `add(name, func, help) -> subparser`."""
 
@@ -59,6 +72,11 @@ def register(add) -> None:
             f"[{100 * fr['wilson95'][0]:.1f}, {100 * fr['wilson95'][1]:.1f}] (Wilson 95 %)"
             + (f"; failures: {', '.join(f'{c} {v}' for v, c in top)}" if top else "")
         )
+        if s["n"]:  # the touchdown scatter and the CSV tables beside envelope.png
+            from heli_mj.io.campaign_plots import campaign_figures
+
+            s["figures"] = campaign_figures(args.out, n=args.n, draw_envelope=False)
+            human += "".join(f"\n  {k}: {v}" for k, v in s["figures"].items())
         emit(args, s, human)
         errors = s["failures"].get("error", 0)
         if errors:  # a landing that raised is a bug of ours, not a verdict
@@ -70,7 +88,8 @@ def register(add) -> None:
 
     p = add("campaign", cmd_campaign,
             "Monte-Carlo landings: random deck phase, start, deck motion and gusts "
-            "(resumable; results.jsonl, summary.json, envelope.png)")
+            "(resumable; results.jsonl, summary.json, envelope.png, touchdown.png, rows.csv, "
+            "cells.csv; `campaign-plot` redraws them)")
     p.add_argument("-n", type=int_arg("-n", 1), default=100, help="landings (default 100)")
     p.add_argument("--workers", type=int_arg("--workers", 1), default=os.cpu_count() or 1,
                    help="worker processes / local Ray CPUs (default: all cores)")
@@ -95,3 +114,40 @@ def register(add) -> None:
     add_config_options(p, LandingConfig, ("planner", "prediction_s", "timestep"))
     add_preset_options(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+    def cmd_campaign_plot(args) -> int:
+        from heli_mj.io.campaign_plots import campaign_figures
+
+        paths = campaign_figures(
+            args.dir, axes=args.axes, bins=args.bins, scatter_x=args.scatter_x,
+            fmt=args.format, envelope=args.envelope, scatter=args.scatter,
+            rows_csv=args.rows_csv, cells_csv=args.cells_csv)
+        emit(args, paths, "\n".join(f"{k}: {v}" for k, v in paths.items()))
+        return 0
+
+    from heli_mj.io.campaign_plots import AXES, DEFAULT_AXES, FORMATS
+
+    p = add("campaign-plot", cmd_campaign_plot,
+            "figures and CSV tables of a campaign folder (no flying): safe rate per cell of two "
+            "chosen axes with Wilson intervals, touchdown figures against the limits",
+            needs_mujoco=False, heli_params=False)
+    p.add_argument("dir", metavar="DIR", help="campaign folder (holding results.jsonl)")
+    p.add_argument("--axes", default=",".join(DEFAULT_AXES), metavar="X,Y",
+                   help=f"cell axes: {', '.join(AXES)}, or a dotted row field such as "
+                        f"result.v_norm (default {','.join(DEFAULT_AXES)})")
+    p.add_argument("--bins", type=_bins_arg, default=(5, 5), metavar="N[,N]",
+                   help="about N bins per numeric axis, or NX,NY (1..50; default 5)")
+    p.add_argument("--scatter-x", default="deck_tilt", metavar="AXIS",
+                   help="x axis of the touchdown scatter (default deck_tilt)")
+    p.add_argument("--format", choices=[f.lstrip(".") for f in FORMATS], default="png",
+                   help="format of the default figure files (default png)")
+    p.add_argument("--envelope", metavar="FILE", default=None,
+                   help="cell figure (.png/.pdf/.svg; default DIR/envelope.FORMAT, "
+                        "DIR/envelope_X_Y.FORMAT for other axes)")
+    p.add_argument("--scatter", metavar="FILE", default=None,
+                   help="touchdown scatter (default DIR/touchdown.FORMAT)")
+    p.add_argument("--rows-csv", metavar="FILE", default=None,
+                   help="one line per landing (default DIR/rows.csv)")
+    p.add_argument("--cells-csv", metavar="FILE", default=None,
+                   help="the cell table (default DIR/cells.csv, DIR/cells_X_Y.csv)")
