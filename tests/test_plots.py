@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from _sink_helpers import Recorder, make_sim
@@ -65,3 +67,124 @@ def test_plot_run_errors_are_one_line(tmp_path):
         plot_run(TraceSink(), tmp_path / "missing" / "x.png")
     with pytest.raises(HeliMjError):
         TraceSink(rate_hz=0)
+
+
+# -- the landing figure: panels, deck motion, limits at touchdown, phase names ----------------
+@pytest.fixture(scope="module")
+def landing():
+    """The default landing (thesis deck eq. 6.1, dt_pf = 0), traced at 100 Hz."""
+    from heli_mj.missions.landing import LandingConfig, fly, plan_for_plot
+
+    tr = TraceSink()
+    r, pilot = fly(LandingConfig(), sinks=[tr])
+    return tr, r, plan_for_plot(pilot)
+
+
+def _axes_by_title(fig):
+    return {ax.get_title(loc="left"): ax for ax in fig.axes if ax.get_title(loc="left")}
+
+
+def test_landing_figure_panels_and_deck_motion(landing, tmp_path):
+    from heli_mj.io.plots import default_panels, run_figure
+
+    tr, r, plan = landing
+    fig = run_figure(tr, plan)
+    titles = _axes_by_title(fig)
+    shown = [p.title for p in default_panels(plan)]
+    # every default panel is shown for a landing (the force panel retitles itself)
+    assert len([t for t in titles if not t.startswith("skid contact")]) == len(shown) - 1
+    deck = titles["deck motion at the pad (heave from its mean; roll, pitch)"]
+    heave = deck.get_lines()[0]
+    np.testing.assert_allclose(heave.get_ydata(), -(tr.deck_pos[:, 2] - tr.deck_mean[2]))
+    np.testing.assert_array_equal(tr.deck_mean, np.zeros(3))  # eq. 6.1's mean pad position
+    twin = [ax for ax in fig.axes if ax is not deck and ax.bbox.bounds == deck.bbox.bounds]
+    roll, pitch = twin[0].get_lines()
+    np.testing.assert_allclose(roll.get_ydata(), np.degrees(tr.deck_euler[:, 0]))
+    np.testing.assert_allclose(pitch.get_ydata(), np.degrees(tr.deck_euler[:, 1]))
+    # the tilt the skids met is named at touchdown
+    tilt_td = np.degrees(np.arccos(-np.interp(r["t_touchdown"], tr.t, tr.deck_normal[:, 2])))
+    labels = deck.get_legend_handles_labels()[1]
+    assert f"touchdown: tilt {tilt_td:.1f} deg" in labels
+    out = plot_run(tr, tmp_path / "landing.png", plan=plan)
+    img = np.asarray(Image.open(out).convert("RGB"))
+    assert img.shape[1] == 1600 and img.shape[0] > 1200 and img.std() > 20
+
+
+def test_limits_are_marked_only_at_touchdown(landing):
+    from matplotlib.collections import LineCollection
+
+    from heli_mj.io.plots import run_figure
+
+    tr, r, plan = landing
+    fig = run_figure(tr, plan)
+    titles = _axes_by_title(fig)
+    span = tr.t[-1] - tr.t[0]
+    td = r["t_touchdown"]
+    for title, key, limit in (("speed normal to the deck (+ closing)", "v_norm", 0.47),
+                              ("speed parallel to the deck", "v_par", 0.4)):
+        ax = titles[title]
+        # no line at the limit across the flight ...
+        for line in ax.get_lines():
+            y = np.asarray(line.get_ydata(), dtype=float)
+            assert not (len(y) == 2 and np.allclose(y, limit)), title
+        # ... a short bar at the limit around touchdown, and the judge's figure there
+        bars = [c for c in ax.collections if isinstance(c, LineCollection)]
+        (seg,) = bars[0].get_segments()
+        assert np.allclose(seg[:, 1], limit) and seg[0, 0] < td < seg[1, 0]
+        assert seg[1, 0] - seg[0, 0] <= 0.1 * span
+        marks = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 1]
+        assert marks[0].get_xdata()[0] == td and marks[0].get_ydata()[0] == r[key]
+    bars = titles["touchdown figures against the limits (sec. 7.1 / 6.1)"].patches
+    np.testing.assert_allclose([b.get_width() for b in bars],
+                               [r["v_norm"] / 0.47, r["v_par"] / 0.4, r["s_e"] / 0.2,
+                                r["alpha_e_deg"] / 10.0])
+
+
+def test_contact_force_and_phase_names(landing):
+    from heli_mj.io.plots import run_figure
+
+    tr, r, plan = landing
+    fig = run_figure(tr, plan)
+    (force,) = [ax for ax in fig.axes if ax.get_title(loc="left").startswith("skid contact")]
+    assert f"({r['t_first_contact']:.3f} s)" in force.get_title(loc="left")
+    assert force.get_xlim()[0] == pytest.approx(r["t_first_contact"] - 0.3)
+    labels = force.get_legend_handles_labels()[1]
+    assert f"peak {r['max_normal_force']:.0f} N (judge, every physics step)" in labels
+    # the judge's 1 ms peak is above anything the 100 Hz trace saw
+    assert r["max_normal_force"] >= tr.contact_force.max()
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend[:4] == ["phase: approach", "phase: hover", "phase: descent",
+                          "phase: settle (rotor cut)"]
+    assert legend[4] == f"touchdown {r['t_touchdown']:.2f} s"
+    assert set(tr.phase) == {"approach", "hover", "touchdown", "settle"}
+
+
+def test_a_panel_is_a_function_shown_only_with_its_data(traced, tmp_path):
+    from heli_mj.io.plots import Panel, default_panels, run_figure
+
+    tr, _, _, _ = traced
+    seen = []
+
+    def mine(ax, trace):
+        seen.append(trace)
+        ax.plot(trace.t, trace.height)
+
+    panels = [*default_panels(), Panel("mine", mine),
+              Panel("estimation error", mine, shown=lambda trace: hasattr(trace, "x_est"))]
+    fig = run_figure(tr, panels=panels)
+    titles = _axes_by_title(fig)
+    assert "mine" in titles and "estimation error" not in titles and seen == [tr]
+    assert len(titles) == len(default_panels()) + 1
+    # a run without the judge's figures has no touchdown-figure panel
+    bare = copy.copy(tr)
+    bare.result = None
+    titles = _axes_by_title(run_figure(bare))
+    assert "touchdown figures against the limits (sec. 7.1 / 6.1)" not in titles
+    assert len(titles) == len(default_panels()) - 1
+    one = run_figure(tr, panels=[Panel("mine", mine)])
+    assert len([a for a in one.axes if a.get_visible()]) == 1
+    for suffix, magic in ((".pdf", b"%PDF"), (".svg", b"<?xml")):
+        out = plot_run(tr, tmp_path / f"run{suffix}", panels=[Panel("mine", mine)])
+        assert out.read_bytes()[:5].startswith(magic)
+    with pytest.raises(HeliMjError, match="none of the panels"):
+        run_figure(tr, panels=[Panel("never", mine, shown=lambda trace: False)])

@@ -68,12 +68,10 @@ def limits_of(trace: TraceSink) -> TouchdownConfig:
 
 
 def touchdown_time(trace: TraceSink) -> float | None:
-    """The first skid contact: the trace's "touchdown" event, else the result's t_touchdown."""
-    if trace.touchdown_t is not None:
-        return trace.touchdown_t
-    r = trace.result or {}
-    v = r.get("t_touchdown")
-    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) else None
+    """The first skid contact: the judge's t_touchdown (the physics step), else the time of the
+    trace's "touchdown" event (the control tick that reported it)."""
+    v = _num(trace.result, "t_touchdown")
+    return v if v is not None else trace.touchdown_t
 
 
 def _num(r: dict | None, key: str) -> float | None:
@@ -351,15 +349,23 @@ def plot_run(trace: TraceSink, path: str | os.PathLike, plan=None, title: str | 
     inputs, the plan dotted; Fig. 7.2's distance and speeds relative to the deck; the deck's
     heave, roll and pitch; the contact force from first contact; the touchdown figures against
     the judge's limits, `limits` or the run's own), phases shaded and named, touchdown marked.
-    Panels whose data the trace lacks are left out."""
+    Panels whose data the trace lacks are left out. The suffix of `path` picks the format."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise SinkError(f"plot folder {path.parent} does not exist")
+    fig = run_figure(trace, plan, title, dpi, limits, panels)
+    fig.savefig(path)
+    return path
+
+
+def run_figure(trace: TraceSink, plan=None, title: str | None = None, dpi: int = 100,
+               limits: TouchdownConfig | None = None, panels: list[Panel] | None = None):
+    """The matplotlib Figure `plot_run` saves (its axes in the order of the shown panels)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise SinkError(f"plot folder {path.parent} does not exist")
     if len(trace) == 0:
         raise SinkError("plot_run: the trace is empty (no steps were recorded)")
     panels = default_panels(plan, limits) if panels is None else list(panels)
@@ -404,5 +410,4 @@ def plot_run(trace: TraceSink, path: str | os.PathLike, plan=None, title: str | 
     fig.legend(handles=handles, loc="outside upper right", ncol=len(handles), fontsize=9,
                frameon=False)
     fig.suptitle(_heading(trace, title), fontsize=13, x=0.01, ha="left")
-    fig.savefig(path)
-    return path
+    return fig
