@@ -37,7 +37,7 @@ from heli_mj.serde import config_from_dict
 from heli_mj.sim.touchdown_config import TouchdownConfig
 
 FORMATS = (".png", ".pdf", ".svg")
-DEFAULT_AXES = ("deck_amplitude", "gust")
+DEFAULT_AXES = ("gust", "deck_amplitude")  # X (columns), Y (rows), as stats.envelope
 SCATTER = "touchdown.png"
 ROWS_CSV = "rows.csv"
 CELLS_CSV = "cells.csv"
@@ -66,7 +66,7 @@ def _deck_tilt_at_touchdown(row: dict) -> float | None:
     t = _field(row, "result.t_touchdown")
     if not isinstance(t, int | float) or isinstance(t, bool):
         return None
-    key = (row.get("config_hash"), row.get("index"), float(t))
+    key = (json.dumps(row["input"]["deck"], sort_keys=True), float(t))
     if key not in _TILT_CACHE:
         ds = build_input(row["input"]).deck.state(float(t))
         _TILT_CACHE[key] = math.degrees(math.acos(max(-1.0, min(1.0, -ds.normal_up[2]))))
@@ -287,9 +287,14 @@ def _save(fig, path: Path) -> Path:
 def plot_cells(table: dict, path: str | Path, title: str = "") -> Path:
     """The safe rate of each cell of `table` (`cell_table` or `envelope_table`) in cividis,
     with "safe/n" and the Wilson 95 % interval (%) in the cell; empty cells grey."""
+    path = _figure_path(path)
+    return _save(cells_figure(table, title), path)
+
+
+def cells_figure(table: dict, title: str = ""):
+    """The matplotlib Figure `plot_cells` saves."""
     import matplotlib
 
-    path = _figure_path(path)
     bx, by = table["x_bins"], table["y_bins"]
     count = np.asarray(table["count"], dtype=int).reshape(len(by), len(bx))
     nsafe = np.asarray(table["safe"], dtype=int).reshape(count.shape)
@@ -327,7 +332,7 @@ def plot_cells(table: dict, path: str | Path, title: str = "") -> Path:
     ax.set_title((title or f"safe landings / landings (N = {table['n']})")
                  + f"\nWilson 95 % interval of the safe rate in each cell{left}", fontsize=10)
     fig.colorbar(mesh, ax=ax, label="safe rate")
-    return _save(fig, path)
+    return fig
 
 
 def plot_envelope(env: dict, path: str | Path, title: str = "") -> Path:
@@ -387,6 +392,11 @@ def plot_touchdown_scatter(rows: Sequence[dict], path: str | Path, x: str = "dec
     each with its sec. 6.1 limit (the campaign judge's) as a line; safe rows hollow circles,
     unsafe ones a filled marker per kind of failure (shape and colour)."""
     path = _figure_path(path)
+    return _save(scatter_figure(rows, x, title), path)
+
+
+def scatter_figure(rows: Sequence[dict], x: str = "deck_tilt", title: str = ""):
+    """The matplotlib Figure `plot_touchdown_scatter` saves."""
     ax_x = axis(x, rows)
     lim = limits_of(rows)
     touched = [r for r in rows if r["result"].get("touched_down")]
@@ -433,7 +443,7 @@ def plot_touchdown_scatter(rows: Sequence[dict], path: str | Path, x: str = "dec
         notes.append(f"{nox} without {ax_x.name}")
     fig.suptitle((title or f"touchdown figures of {len(keep)} landings")
                  + (f" ({', '.join(notes)} not shown)" if notes else ""), fontsize=11)
-    return _save(fig, path)
+    return fig
 
 
 # ----------------------------------------------------------------------------------------
