@@ -188,3 +188,20 @@ def test_a_panel_is_a_function_shown_only_with_its_data(traced, tmp_path):
         assert out.read_bytes()[:5].startswith(magic)
     with pytest.raises(HeliMjError, match="none of the panels"):
         run_figure(tr, panels=[Panel("never", mine, shown=lambda trace: False)])
+
+
+def test_trace_keeps_the_deck_mean_the_heave_is_measured_from():
+    class Deck:
+        mean_position = (-20.0, 0.0, 0.5)  # e.g. a sea-state pad aft of the ship's centre
+
+    class Sim:
+        config = {"seed": 1}
+        deck = Deck()
+
+    tr = TraceSink()
+    tr.start(Sim())
+    np.testing.assert_array_equal(tr.deck_mean, [-20.0, 0.0, 0.5])
+    assert tr.config == {"seed": 1}
+    bare = TraceSink()
+    bare.start(object())  # a deck without a mean: heave from the origin
+    np.testing.assert_array_equal(bare.deck_mean, np.zeros(3))
