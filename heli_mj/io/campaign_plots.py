@@ -28,8 +28,6 @@ from typing import Any
 import numpy as np
 
 from heli_mj.campaign.config import ENVELOPE, META, RESULTS
-from heli_mj.campaign.results import load_rows
-from heli_mj.campaign.sampling import build_input
 from heli_mj.campaign.stats import failure_causes, wilson_interval
 from heli_mj.errors import ConfigError
 from heli_mj.files import atomic_output, writing
@@ -68,6 +66,8 @@ def _deck_tilt_at_touchdown(row: dict) -> float | None:
         return None
     key = (json.dumps(row["input"]["deck"], sort_keys=True), float(t))
     if key not in _TILT_CACHE:
+        from heli_mj.campaign.sampling import build_input  # loads the simulator: only here
+
         ds = build_input(row["input"]).deck.state(float(t))
         _TILT_CACHE[key] = math.degrees(math.acos(max(-1.0, min(1.0, -ds.normal_up[2]))))
     return _TILT_CACHE[key]
@@ -550,6 +550,8 @@ def campaign_figures(out_dir: str | Path, axes: str | Sequence[str] = DEFAULT_AX
     (cells.csv, cells_X_Y.csv). Returns {what: path}. Axes and file names are checked before
     anything is written. Without `draw_envelope` the cell figure is not drawn (a campaign's
     runner draws envelope.png itself) and not returned."""
+    from heli_mj.campaign.results import load_rows
+
     out = Path(out_dir)
     fmt = fmt if fmt.startswith(".") else f".{fmt}"
     if fmt.lower() not in FORMATS:
