@@ -31,6 +31,13 @@ def cmd_land(args) -> int:
     from heli_mj.missions.scenario import DeckSpec, GustSpec
 
     deck = wind = None
+    if not args.live:
+        stray = [f for f, v in (("--port", args.port), ("--realtime", args.realtime or None),
+                                ("--live-wait", args.live_wait)) if v is not None]
+        if stray:
+            raise ConfigError(f"{', '.join(stray)} "
+                              f"{'applies' if len(stray) == 1 else 'apply'} only to a live "
+                              "run: add --live")
     if args.replay:  # the row's own config, deck, gust and helicopter parameters
         ignored = given_options(args) + (["--params"] if args.params else [])
         if ignored:
@@ -60,6 +67,10 @@ def cmd_land(args) -> int:
                 raise ConfigError(f"--{opt} {path}: the file name must end in {suffix}")
             writable_dir(Path(path).resolve().parent)
         paths[opt] = Path(path) if path else out / default
+    if args.live:
+        from heli_mj.io.live import _foxglove
+
+        _foxglove()  # the SDK is there (one line naming the extra otherwise)
     if len({p.resolve() for p in paths.values()}) < len(paths):
         raise ConfigError("--video, --mcap and --plot must name different files")
     if "video" in paths:
@@ -85,11 +96,23 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
         sinks.append(VideoSink(paths["video"], fps=args.fps, size=args.size, view=args.view,
                                shadows=args.shadows))
         OUTPUTS.add(paths["video"], sinks[-1])
-    if "mcap" in paths:
+    live = None
+    if args.live:  # serving from now on: a port in use is refused before the flight
+        import sys
+
+        from heli_mj.io.live import LiveServer
+
+        live = LiveServer(port=8765 if args.port is None else args.port,
+                          realtime=args.realtime, wait_s=args.live_wait or 0.0)
+        wait = f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait else ""
+        print(f"heli-mj: live on {live.url} (Foxglove: Open connection > Foxglove WebSocket)"
+              f"{wait}", file=sys.stderr, flush=True)
+    if "mcap" in paths or live is not None:
         from heli_mj.io.mcap.sink import McapSink
 
-        sinks.append(McapSink(paths["mcap"], rate_hz=args.log_rate))
-        OUTPUTS.add(paths["mcap"], sinks[-1])
+        sinks.append(McapSink(paths.get("mcap"), rate_hz=args.log_rate, live=live))
+        if "mcap" in paths:
+            OUTPUTS.add(paths["mcap"], sinks[-1])
     if "plot" in paths:
         from heli_mj.io.trace import TraceSink
 
@@ -102,6 +125,9 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
         if e.result is not None and "plot" in paths:  # the run ended, its outputs did not
             e.files.append(paths["plot"])  # (not drawn either)
         raise
+    finally:
+        if live is not None:  # closed by its sink; here too if the run never started it
+            live.close()
     if trace is not None:
         from heli_mj.io.plots import plot_run
 
@@ -113,8 +139,11 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
                             result=r, files=[paths["plot"]]) from None
     # the JSON result is the MCAP's /touchdown message plus the wall-clock figures; file
     # paths go to the human text
+    served = "" if live is None else (
+        f"\n  live: {live.url}, {live.messages} messages, {live.clients} client(s)"
+        + (f", {live.max_lag_s:.2f} s behind the wall clock at worst" if args.realtime else ""))
     emit(args, r, verdict_line(r) + "".join(
-        f"\n  {k}: {v}" for k, v in paths.items()))
+        f"\n  {k}: {v}" for k, v in paths.items()) + served)
     return 0
 
 
@@ -172,6 +201,16 @@ def register(add) -> None:
                    help="render shadows (2-3x slower: slower than real time at 640x480)")
     p.add_argument("--log-rate", type=finite("--log-rate", 0.0, 1000.0, open_lo=True),
                    default=100.0, help="MCAP message rate (Hz)")
+    p.add_argument("--live", action="store_true",
+                   help="serve the run to Foxglove while it flies (WebSocket, the MCAP's "
+                        "topics; needs the live extra)")
+    p.add_argument("--port", type=int_arg("--port", 0, 65535), default=None,
+                   help="live server port on 127.0.0.1 (default 8765; 0 = any free port)")
+    p.add_argument("--realtime", action="store_true",
+                   help="pace a --live run to the wall clock")
+    p.add_argument("--live-wait", type=finite("--live-wait", 0.0, 3600.0), default=None,
+                   metavar="S", help="wait up to S seconds for a Foxglove client before "
+                                     "flying (default 0)")
     p.add_argument("--no-video", action="store_true")
     p.add_argument("--no-mcap", action="store_true")
     p.add_argument("--no-plot", action="store_true")

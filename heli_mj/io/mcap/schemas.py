@@ -125,6 +125,9 @@ STATE = _obj("heli_mj.State", {
     "v": _ned("velocity, NED", "m/s"),
     "euler": EULER, "omega": RATES,
     "height_above_deck": _num("lowest skid point above the deck plane, along its normal (m)"),
+    "v_norm": _num("CG speed into the deck, relative to the deck at the CG, along its "
+                   "normal (m/s, > 0 closing)"),
+    "v_par": _num("CG speed along the deck plane, relative to the deck at the CG (m/s)"),
     "wind": _ned("wind velocity, NED", "m/s"),
     "phase": STR,
 }, desc="The thesis's 12-state x = (s, v, Theta, omega) and the deck-relative height")

@@ -1,4 +1,5 @@
-"""MCAP logs that open in Foxglove: a 3D view (/tf, /scene) and plots of every signal.
+"""MCAP logs that open in Foxglove: a 3D view (/tf, /scene) and plots of every signal; the
+same messages served live (`heli_mj.io.live.LiveServer`, passed as `live`).
 
 World frame "world" is MuJoCo's z-up world (x north, y west, z up); child frames "helicopter"
 and "deck" are the two free bodies. Numeric topics are in the thesis's frames (NED, FRD, Euler
@@ -9,6 +10,10 @@ deque; only that thread touches the mcap Writer, so a Ctrl-C landing anywhere in
 not leave a half-written record, and close() (or interpreter exit) still finishes the file.
 Schemas come from `schemas`, scene primitives from `scene`, the JSON from `heli_mj.serde.dumps`
 (NaN and infinities become null).
+
+Live: every message built here is handed, as the same bytes and on the same topic and schema,
+to the optional `live` server (anything with `open(topics, meta)`, `publish(topic, t_ns,
+data)` and `close()`); with `path=None` the run is only served, not written.
 
 The same run gives the same bytes: chunks are closed at whole seconds of log time (so a killed
 run loses at most the last second; `heli_mj.io.mcap.recover` re-indexes what is left) and no
@@ -40,6 +45,7 @@ from heli_mj.io.mcap.scene import (
     stamp,
     vec,
 )
+from heli_mj.model.state import POS, VEL
 from heli_mj.serde import dumps
 from heli_mj.sim import frames
 
@@ -135,26 +141,31 @@ class _WriterThread(threading.Thread):
 
 
 class McapSink:
-    """Log a run to an MCAP file for Foxglove.
+    """Log a run to an MCAP file for Foxglove, and/or serve it live.
 
     Options:
-      path          output file (.mcap; its folder must exist)
+      path          output file (.mcap; its folder must exist); None: no file (needs `live`)
       rate_hz       log rate of the numeric topics and /tf (default 100 Hz, decimated by t)
       scene_hz      how often the static scene and the flown path are republished on /scene
                     (so that seeking anywhere shows them); 0 = only at the start
       compression   "zstd" (default), "lz4" or "none"; chunk_size in bytes
+      live          a live server (`heli_mj.io.live.LiveServer`) that gets every message too
     """
 
     def __init__(
         self,
-        path: str | os.PathLike,
+        path: str | os.PathLike | None,
         rate_hz: float = 100.0,
         scene_hz: float = 1.0,
         compression: str = "zstd",
         chunk_size: int = 256 * 1024,
+        live=None,
     ):
-        self.path = Path(path)
-        if not self.path.parent.is_dir():
+        if path is None and live is None:
+            raise ConfigError("McapSink needs a file path, a live server, or both")
+        self.path = None if path is None else Path(path)
+        self._live = live
+        if self.path is not None and not self.path.parent.is_dir():
             raise ConfigError(f"MCAP folder {self.path.parent} does not exist")
         if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and rate_hz > 0):
             raise ConfigError(f"MCAP rate_hz={rate_hz!r} must be a positive number")
@@ -192,8 +203,12 @@ class McapSink:
                 "world_frame": "MuJoCo z-up (x north, y west, z up); topics in NED/FRD",
             }
         }
-        self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta, TOPICS)
-        self._cid = self._thread.channel_ids
+        if self._live is not None:
+            self._live.open(TOPICS, meta)
+        if self.path is not None:
+            self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta,
+                                         TOPICS)
+            self._cid = self._thread.channel_ids
         sc = sim.scene
         self._geom_names = [sc.model.geom(g).name for g in sc.heli_geoms]
         self._static = [
@@ -201,7 +216,8 @@ class McapSink:
             (DECK, "deck", body_primitives(sc.model, sc.deck_body)),
             (HELI, "helicopter", body_primitives(sc.model, sc.heli_body)),
         ]
-        self._thread.start()
+        if self._thread is not None:
+            self._thread.start()
         t_ns = self._ns(sim.t)
         self._log(t_ns, LOG_INFO, f"run started (heli_mj {__version__}, seed {cfg.get('seed')})")
         self._publish_scene(t_ns)
@@ -235,15 +251,22 @@ class McapSink:
         self._finished = True
 
     def close(self) -> None:
-        th = self._thread
-        if th is None:
+        th, live = self._thread, self._live
+        if th is None and live is None:
             return
         if not self._finished:
             self._log(self._ns(self._t_last), LOG_WARNING,
                       f"run interrupted at t = {self._t_last:.3f} s (no result)")
-        self._thread = None
-        th.stop.set()
-        th.join()
+        self._thread = self._live = None
+        try:
+            if live is not None:
+                live.close()
+        finally:
+            if th is not None:
+                th.stop.set()
+                th.join()
+        if th is None:
+            return
         if th.error is not None:
             e = th.error
             why = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
@@ -263,8 +286,10 @@ class McapSink:
 
     def _put(self, topic: str, t_ns: int, data: bytes) -> None:
         th = self._thread
-        if th.error is None:  # after a failed write nothing more is queued
+        if th is not None and th.error is None:  # after a failed write nothing more is queued
             th.queue.append((self._cid[topic], t_ns, data))
+        if self._live is not None:
+            self._live.publish(topic, t_ns, data)
 
     def _log(self, t_ns: int, level: int, message: str) -> None:
         self._put("/log", t_ns, dumps({
@@ -277,6 +302,11 @@ class McapSink:
         t_ns = self._ns(t)
         st = stamp(t_ns)
         x = rec.x.tolist()
+        dk = rec.deck
+        # CG velocity relative to the deck's rigid motion at the CG, along / across N_pf: the
+        # speeds of sec. 7.1 (limits of sec. 6.1) followed through the flight
+        v_rel = rec.x[VEL] - dk.point_velocity(rec.x[POS])
+        vn = float(v_rel @ dk.normal_up)
         put = self._put
         put("/tf", t_ns, dumps({
             "timestamp": st, "parent_frame_id": WORLD, "child_frame_id": HELI,
@@ -295,6 +325,8 @@ class McapSink:
             "euler": {"phi": x[6], "theta": x[7], "psi": x[8]},
             "omega": {"p": x[9], "q": x[10], "r": x[11]},
             "height_above_deck": float(rec.height_above_deck),
+            "v_norm": -vn,
+            "v_par": float(np.linalg.norm(v_rel - vn * dk.normal_up)),
             "wind": ned(rec.wind_ned),
             "phase": rec.phase,
         }))
@@ -311,7 +343,6 @@ class McapSink:
             put("/reference", t_ns, dumps(msg))
         u = rec.u.tolist()
         put("/control", t_ns, dumps({"t": t, "a": u[0], "b": u[1], "T_M": u[2], "T_T": u[3]}))
-        dk = rec.deck
         e, er = dk.euler, dk.euler_rate
         put("/deck", t_ns, dumps({
             "t": t, "s": ned(dk.position),
