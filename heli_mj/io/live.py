@@ -26,10 +26,14 @@ import math
 import threading
 import time
 
+from heli_mj import ASSETS_DIR
 from heli_mj.errors import ConfigError
 from heli_mj.io.mcap.sink import McapSink
 from heli_mj.serde import dumps
 
+# the Foxglove layout shipped with the package (Layouts > Import from file): 3D view following
+# the helicopter, deck-relative height and speeds against the limits, inputs, events
+LAYOUT = ASSETS_DIR / "foxglove" / "landing.json"
 _INSTALL = "the live view needs foxglove-sdk: pip install 'heli-mj[live]'"
 
 
