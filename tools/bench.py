@@ -5,6 +5,7 @@ Every ratio is measured within this one run (the machines are shared and noisy).
   python tools/bench.py                 # all sections
   python tools/bench.py --sections loop landing profile
   python tools/bench.py --sections predict   # deck predictors: update and predict costs
+  python tools/bench.py --sections mcap      # MCAP: today's JSON writer vs the Foxglove SDK's
 """
 
 from __future__ import annotations
@@ -587,10 +588,256 @@ def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
             "ray_nodes_landings": n}
 
 
+class _Lazy:
+    """A message not yet encoded: what `McapSink` hands its outputs when the bench lets the
+    output choose the encoding (JSON bytes, or the SDK's protobuf types)."""
+
+    __slots__ = ("obj",)
+
+    def __init__(self, obj):
+        self.obj = obj
+
+    def decode(self) -> str:  # McapSink's metadata: dumps(config).decode()
+        from heli_mj.serde import dumps
+
+        return dumps(self.obj).decode()
+
+
+def _proto(topic: str, m: dict):
+    """The Foxglove SDK protobuf message of a /tf, /log or /scene dict of McapSink."""
+    import foxglove.messages as F
+
+    def ts(t):
+        return F.Timestamp(t["sec"], t["nsec"])
+
+    def v3(v):
+        return F.Vector3(x=v["x"], y=v["y"], z=v["z"])
+
+    def p3(v):
+        return F.Point3(x=v["x"], y=v["y"], z=v["z"])
+
+    def q(v):
+        return F.Quaternion(x=v["x"], y=v["y"], z=v["z"], w=v["w"])
+
+    def col(c):
+        return F.Color(r=c["r"], g=c["g"], b=c["b"], a=c["a"])
+
+    def pose(p):
+        return F.Pose(position=v3(p["position"]), orientation=q(p["orientation"]))
+
+    if topic == "/tf":
+        return F.FrameTransform(timestamp=ts(m["timestamp"]), parent_frame_id=m["parent_frame_id"],
+                                child_frame_id=m["child_frame_id"],
+                                translation=v3(m["translation"]), rotation=q(m["rotation"]))
+    if topic == "/log":
+        lv = F.LogLevel
+        levels = [lv.Unknown, lv.Debug, lv.Info, lv.Warning, lv.Error, lv.Fatal]
+        return F.Log(timestamp=ts(m["timestamp"]), level=levels[m["level"]],
+                     message=m["message"], name=m["name"])
+    L = F.LinePrimitiveLineType
+    lt = [L.LineStrip, L.LineLoop, L.LineList]
+    ents = [F.SceneEntity(
+        timestamp=ts(e["timestamp"]), frame_id=e["frame_id"], id=e["id"],
+        lifetime=F.Duration(e["lifetime"]["sec"], e["lifetime"]["nsec"]),
+        frame_locked=e["frame_locked"],
+        cubes=[F.CubePrimitive(pose=pose(c["pose"]), size=v3(c["size"]), color=col(c["color"]))
+               for c in e["cubes"]],
+        spheres=[F.SpherePrimitive(pose=pose(c["pose"]), size=v3(c["size"]),
+                                   color=col(c["color"])) for c in e["spheres"]],
+        cylinders=[F.CylinderPrimitive(pose=pose(c["pose"]), size=v3(c["size"]),
+                                       bottom_scale=c["bottom_scale"], top_scale=c["top_scale"],
+                                       color=col(c["color"])) for c in e["cylinders"]],
+        lines=[F.LinePrimitive(type=lt[ln["type"]], pose=pose(ln["pose"]),
+                               thickness=ln["thickness"], scale_invariant=ln["scale_invariant"],
+                               points=[p3(p) for p in ln["points"]], color=col(ln["color"]))
+               for ln in e["lines"]]) for e in m["entities"]]
+    return F.SceneUpdate(entities=ents)
+
+
+class _SdkMcap:
+    """The `live` interface of McapSink (open / publish / close) writing the MCAP through the
+    Foxglove SDK's writer: JSON channels with McapSink's schemas (the same bytes), or, with
+    `proto`, /tf, /scene and /log as the SDK's protobuf Foxglove types (the rest JSON: heli_mj's
+    own topics have no protobuf schema). Chunks closed at every second of log time, as
+    McapSink's own writer does."""
+
+    PROTO = {"/tf": "FrameTransformChannel", "/scene": "SceneUpdateChannel",
+             "/log": "LogChannel"}
+
+    def __init__(self, path, proto: bool = False):
+        self.path, self.proto = path, proto
+
+    def open(self, topics, meta) -> None:
+        import foxglove
+        import foxglove.channels as C
+
+        from heli_mj.serde import dumps
+
+        self._ctx = foxglove.Context()
+        self._w = foxglove.open_mcap(self.path, allow_overwrite=True, context=self._ctx)
+        for name, data in meta.items():
+            self._w.write_metadata(name, {k: str(v) for k, v in data.items()})
+        self._ch = {}
+        for topic, schema in topics.items():
+            if self.proto and topic in self.PROTO:
+                self._ch[topic] = getattr(C, self.PROTO[topic])(topic, context=self._ctx)
+            else:
+                self._ch[topic] = foxglove.Channel(
+                    topic, message_encoding="json", context=self._ctx,
+                    schema=foxglove.Schema(name=schema["title"], encoding="jsonschema",
+                                           data=dumps(schema)))
+        self._next_flush = 10**9
+
+    def publish(self, topic, t_ns, data) -> None:
+        from heli_mj.serde import dumps
+
+        if t_ns >= self._next_flush:
+            self._w.flush()
+            self._next_flush = (t_ns // 10**9 + 1) * 10**9
+        if isinstance(data, _Lazy):
+            data = (_proto(topic, data.obj) if self.proto and topic in self.PROTO
+                    else dumps(data.obj))
+        self._ch[topic].log(data, log_time=t_ns)
+
+    def close(self) -> None:
+        self._w.close()
+
+
+def _tf_write_us(n: int = 20000) -> dict:
+    """CPU microseconds per /tf message written to a zstd MCAP, every step included (building
+    the message, encoding, writing, compressing, finishing the file): the mcap package with
+    JSON (as McapSink's writer thread does, here in one thread), the Foxglove SDK's writer
+    with the same JSON, and the SDK's writer with its protobuf FrameTransform."""
+    import io
+    import tempfile
+    from pathlib import Path
+
+    import foxglove
+    import foxglove.channels as C
+    import foxglove.messages as F
+    from mcap.writer import CompressionType, Writer
+
+    from heli_mj.io.mcap.scene import stamp
+    from heli_mj.io.mcap.schemas import FRAME_TRANSFORM
+    from heli_mj.serde import dumps
+
+    def msg(k):
+        t_ns = k * 10_000_000
+        return t_ns, {"timestamp": stamp(t_ns), "parent_frame_id": "world",
+                      "child_frame_id": "helicopter",
+                      "translation": {"x": 0.001 * k, "y": 0.5, "z": 2.0 - 1e-4 * k},
+                      "rotation": {"x": 0.01, "y": 0.02, "z": 0.0, "w": 0.99975}}
+
+    out = {}
+    c0 = time.process_time()
+    w = Writer(io.BytesIO(), chunk_size=256 * 1024, compression=CompressionType.ZSTD)
+    w.start()
+    cid = w.register_channel("/tf", "json", w.register_schema(
+        "foxglove.FrameTransform", "jsonschema", dumps(FRAME_TRANSFORM)))
+    for k in range(n):
+        t_ns, m = msg(k)
+        w.add_message(cid, t_ns, dumps(m), t_ns)
+    w.finish()
+    out["mcap_tf_json_us_per_msg"] = 1e6 * (time.process_time() - c0) / n
+    with tempfile.TemporaryDirectory() as tmp:
+        for proto in (False, True):
+            ctx = foxglove.Context()
+            c0 = time.process_time()
+            wr = foxglove.open_mcap(Path(tmp) / f"{proto}.mcap", context=ctx)
+            if proto:
+                ch = C.FrameTransformChannel("/tf", context=ctx)
+                for k in range(n):
+                    t_ns = k * 10_000_000
+                    ch.log(F.FrameTransform(
+                        timestamp=F.Timestamp(t_ns // 10**9, t_ns % 10**9),
+                        parent_frame_id="world", child_frame_id="helicopter",
+                        translation=F.Vector3(x=0.001 * k, y=0.5, z=2.0 - 1e-4 * k),
+                        rotation=F.Quaternion(x=0.01, y=0.02, z=0.0, w=0.99975)), log_time=t_ns)
+            else:
+                ch = foxglove.Channel("/tf", message_encoding="json", context=ctx,
+                                      schema=foxglove.Schema(name="foxglove.FrameTransform",
+                                                             encoding="jsonschema",
+                                                             data=dumps(FRAME_TRANSFORM)))
+                for k in range(n):
+                    t_ns, m = msg(k)
+                    ch.log(dumps(m), log_time=t_ns)
+            wr.close()
+            key = "proto" if proto else "json"
+            out[f"mcap_tf_sdk_{key}_us_per_msg"] = 1e6 * (time.process_time() - c0) / n
+    return out
+
+
+def bench_mcap_sdk(rounds: int = 5) -> dict:
+    """Today's MCAP writer (JSON, the mcap package on a writer thread) against the Foxglove
+    SDK's MCAP writer, with the same JSON bytes and with protobuf Foxglove types for /tf,
+    /scene and /log: the default landing's wall and CPU time (all threads) with that one sink
+    (medians of `rounds`, interleaved with a landing without sinks), what the sink adds, the
+    file size, the message count, and whether the same run gives the same bytes twice."""
+    import tempfile
+    from pathlib import Path
+
+    from mcap.reader import make_reader
+
+    from heli_mj.io.mcap import sink as sink_mod
+    from heli_mj.io.mcap.sink import McapSink
+    from heli_mj.missions.landing import LandingConfig, land
+
+    cfg = LandingConfig()
+    land(cfg)  # warm caches
+    tmp = Path(tempfile.mkdtemp())
+
+    def variant(name: str, path: Path):
+        if name == "json":
+            return McapSink(path), None
+        if name == "sdk_json":
+            return McapSink(None, live=_SdkMcap(path)), None
+        return McapSink(None, live=_SdkMcap(path, proto=True)), _Lazy
+
+    walls: dict[str, list[float]] = {k: [] for k in ("none", "json", "sdk_json", "sdk_proto")}
+    cpus: dict[str, list[float]] = {k: [] for k in walls}
+    sizes, counts, same = {}, {}, {}
+    orig_dumps = sink_mod.dumps
+    for i in range(rounds):
+        for name in walls:
+            path = tmp / f"{name}{i}.mcap"
+            sinks, lazy = ([], None) if name == "none" else variant(name, path)
+            sink_mod.dumps = lazy or orig_dumps
+            try:
+                t0, c0 = time.perf_counter(), time.process_time()
+                land(cfg, sinks=[sinks] if sinks else [])
+                walls[name].append(time.perf_counter() - t0)
+                cpus[name].append(time.process_time() - c0)
+            finally:
+                sink_mod.dumps = orig_dumps
+            if name != "none":
+                sizes[name] = path.stat().st_size
+                with open(path, "rb") as f:
+                    counts[name] = sum(1 for _ in make_reader(f).iter_messages())
+                if i == 1:
+                    same[name] = path.read_bytes() == (tmp / f"{name}0.mcap").read_bytes()
+    for f in tmp.iterdir():
+        f.unlink()
+    tmp.rmdir()
+    base, base_cpu = float(np.median(walls["none"])), float(np.median(cpus["none"]))
+    out = _tf_write_us()
+    out.update({"mcap_landing_no_sink_wall_s": base, "mcap_landing_no_sink_cpu_s": base_cpu})
+    for name in ("json", "sdk_json", "sdk_proto"):
+        w, c = float(np.median(walls[name])), float(np.median(cpus[name]))
+        out[f"mcap_{name}_landing_wall_s"] = w
+        out[f"mcap_{name}_sink_s"] = w - base
+        out[f"mcap_{name}_landing_cpu_s"] = c  # all threads (the writers' too)
+        out[f"mcap_{name}_sink_cpu_s"] = c - base_cpu
+        out[f"mcap_{name}_bytes"] = sizes[name]
+        out[f"mcap_{name}_messages"] = counts[name]
+        if name in same:
+            out[f"mcap_{name}_same_bytes_twice"] = same[name]
+    return out
+
+
 SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing,
             "profile": bench_profile, "levers": bench_levers, "render": bench_render,
             "video": bench_video_landing, "campaign": bench_campaign, "ray": bench_ray_nodes,
-            "predict": bench_predict, "sensing": bench_sensing}
+            "predict": bench_predict, "sensing": bench_sensing, "mcap": bench_mcap_sdk}
 
 
 def main() -> int:
