@@ -193,11 +193,15 @@ def _cli(*args, **kw):
                           capture_output=True, timeout=120, **kw)
 
 
-def test_live_options_need_live(tmp_path):
+def test_live_options_need_live(tmp_path, capsys):
+    from heli_mj.cli.main import main
+
     for extra in (["--realtime"], ["--port", "9000"], ["--live-wait", "3"]):
-        r = _cli("land", "--no-video", "--no-plot", "--no-mcap", "--out", str(tmp_path), *extra)
-        assert r.returncode == 2, extra
-        assert r.stderr.count("\n") == 1 and "add --live" in r.stderr, r.stderr
+        rc = main(["land", "--no-video", "--no-plot", "--no-mcap", "--out", str(tmp_path),
+                   *extra])
+        err = capsys.readouterr().err
+        assert rc == 2, extra
+        assert err.count("\n") == 1 and "add --live" in err and extra[0] in err, err
     assert not list(tmp_path.iterdir())
 
 
