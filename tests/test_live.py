@@ -205,6 +205,18 @@ def test_live_options_need_live(tmp_path, capsys):
     assert not list(tmp_path.iterdir())
 
 
+def test_missing_sdk_names_the_extra(tmp_path, capsys, monkeypatch):
+    from heli_mj.cli.main import main
+
+    monkeypatch.setitem(sys.modules, "foxglove", None)  # import foxglove raises ImportError
+    with pytest.raises(ConfigError, match=r"pip install 'heli-mj\[live\]'"):
+        LiveServer(port=0)
+    rc = main(["land", "--live", "--no-video", "--no-plot", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "heli-mj[live]" in err, err
+    assert not list(tmp_path.iterdir())
+
+
 def readme_command() -> list[str]:
     """The command of the README's "Live Foxglove" section."""
     text = (ROOT / "README.md").read_text()

@@ -100,13 +100,13 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
     if args.live:  # serving from now on: a port in use is refused before the flight
         import sys
 
-        from heli_mj.io.live import LiveServer
+        from heli_mj.io.live import LAYOUT, LiveServer
 
         live = LiveServer(port=8765 if args.port is None else args.port,
                           realtime=args.realtime, wait_s=args.live_wait or 0.0)
         wait = f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait else ""
-        print(f"heli-mj: live on {live.url} (Foxglove: Open connection > Foxglove WebSocket)"
-              f"{wait}", file=sys.stderr, flush=True)
+        print(f"heli-mj: live on {live.url} (Foxglove: Open connection > Foxglove WebSocket; "
+              f"layout {LAYOUT}){wait}", file=sys.stderr, flush=True)
     if "mcap" in paths or live is not None:
         from heli_mj.io.mcap.sink import McapSink
 
