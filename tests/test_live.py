@@ -126,6 +126,19 @@ def test_client_receives_tf_and_state_as_the_mcap_bytes(served):
     assert frames == {"helicopter", "deck"}
 
 
+def test_scene_republishes_the_plan_for_late_clients(served):
+    """Every 1 Hz republish of the scene after the first plan holds the latest plan."""
+    latest, republished = None, 0
+    for _, data in served["mcap"]["/scene"]:
+        ents = {e["id"]: e for e in json.loads(data)["entities"]}
+        if "sea" not in ents:  # a newly adopted plan
+            latest = ents["plan"]["lines"][0]["points"]
+        elif latest is not None:
+            assert ents["plan"]["lines"][0]["points"] == latest
+            republished += 1
+    assert latest is not None and republished >= 1
+
+
 def test_server_broadcasts_simulated_time(served):
     times = served["seen"]["times"]
     assert len(times) > 100 and times == sorted(times)

@@ -146,8 +146,9 @@ class McapSink:
     Options:
       path          output file (.mcap; its folder must exist); None: no file (needs `live`)
       rate_hz       log rate of the numeric topics and /tf (default 100 Hz, decimated by t)
-      scene_hz      how often the static scene and the flown path are republished on /scene
-                    (so that seeking anywhere shows them); 0 = only at the start
+      scene_hz      how often the static scene, the flown path and the current plan are
+                    republished on /scene (so that seeking anywhere, or a live client that
+                    connects late, shows them); 0 = only at the start
       compression   "zstd" (default), "lz4" or "none"; chunk_size in bytes
       live          a live server (`heli_mj.io.live.LiveServer`) that gets every message too
     """
@@ -186,6 +187,7 @@ class McapSink:
         self.removed: str | None = None  # why the file was removed (a failed write), if it was
         self._trail: list[np.ndarray] = []
         self._t_trail = -math.inf
+        self._plan_mj: np.ndarray | None = None  # the current plan, MuJoCo world points
 
     # -- Sink protocol -----------------------------------------------------------------------
     def start(self, sim) -> None:
@@ -371,10 +373,14 @@ class McapSink:
             pts = np.array(self._trail[-2000:])
             ents.append(entity(t_ns, WORLD, "path", False,
                                 lines=[line_strip(pts, (0.9, 0.2, 0.1, 0.9), 2.0)]))
+        if self._plan_mj is not None:  # the current plan too: a seek or a late client shows it
+            ents.append(self._plan_entity(t_ns))
         self._put("/scene", t_ns, dumps({"deletions": [], "entities": ents}))
 
+    def _plan_entity(self, t_ns: int) -> dict:
+        return entity(t_ns, WORLD, "plan", False,
+                      lines=[line_strip(self._plan_mj, (0.1, 0.8, 1.0, 1.0), 3.0)])
+
     def _publish_plan(self, t_ns: int, plan_ned: np.ndarray) -> None:
-        pts = frames.vec_to_mj(np.asarray(plan_ned, dtype=float).reshape(-1, 3))
-        ent = entity(t_ns, WORLD, "plan", False,
-                      lines=[line_strip(pts, (0.1, 0.8, 1.0, 1.0), 3.0)])
-        self._put("/scene", t_ns, dumps({"deletions": [], "entities": [ent]}))
+        self._plan_mj = frames.vec_to_mj(np.asarray(plan_ned, dtype=float).reshape(-1, 3))
+        self._put("/scene", t_ns, dumps({"deletions": [], "entities": [self._plan_entity(t_ns)]}))
