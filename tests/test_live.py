@@ -193,7 +193,8 @@ def test_realtime_reports_lag_when_slower_than_real_time(monkeypatch):
 
 def test_bad_options_are_one_line_errors():
     for kw, what in (({"port": -1}, "port"), ({"port": 70000}, "port"), ({"port": 1.5}, "port"),
-                     ({"wait_s": -1}, "wait_s"), ({"linger_s": float("nan")}, "linger_s")):
+                     ({"wait_s": -1}, "wait_s"), ({"linger_s": float("nan")}, "linger_s"),
+                     ({"backlog": 0}, "backlog")):
         with pytest.raises(ConfigError, match=what):
             LiveServer(**kw)
     with LiveServer(port=0) as a:

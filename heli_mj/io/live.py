@@ -72,16 +72,22 @@ class LiveServer:
       realtime   pace the run to the wall clock (see the module's docstring)
       wait_s     before the first message, wait up to this long for a client (0 = do not)
       linger_s   after the run, keep serving this long so clients get the last messages
+      backlog    messages queued per client before the oldest are dropped (for a client
+                 slower than the run; the default 16384 is about 23 s of simulated time at
+                 the 100 Hz log rate, about 700 messages a second)
 
     The server listens from construction on (a port in use is a ConfigError before any
     flight); `close()` (or the sink's close, or leaving a `with` block) stops it.
     """
 
     def __init__(self, port: int = 8765, host: str = "127.0.0.1", realtime: bool = False,
-                 wait_s: float = 0.0, linger_s: float = 0.5, name: str = "heli_mj"):
+                 wait_s: float = 0.0, linger_s: float = 0.5, backlog: int = 16384,
+                 name: str = "heli_mj"):
         if not (isinstance(port, int) and not isinstance(port, bool) and 0 <= port <= 65535):
             raise ConfigError(f"live port={port!r} must be an integer in 0..65535 "
                               "(0 = any free port)")
+        if not (isinstance(backlog, int) and not isinstance(backlog, bool) and backlog >= 1):
+            raise ConfigError(f"live backlog={backlog!r} must be an integer >= 1 (messages)")
         for key, v in (("wait_s", wait_s), ("linger_s", linger_s)):
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"live {key}={v!r} must be a number >= 0 (seconds)")
@@ -95,7 +101,8 @@ class LiveServer:
         try:
             self._server = foxglove.start_server(
                 name=name, host=host, port=port, context=self._context,
-                capabilities=[Capability.Time], server_listener=self._listener)
+                capabilities=[Capability.Time], server_listener=self._listener,
+                message_backlog_size=backlog)
         except Exception as e:  # noqa: BLE001 - the SDK raises its own error types
             why = " ".join(str(e).split()) or type(e).__name__
             raise ConfigError(f"cannot serve live on {host}:{port} ({why}): pass another "
