@@ -137,7 +137,10 @@ def test_layout_references_only_what_the_mcap_contains(layout, logged):
         if topic in missing:
             continue
         assert msgs[topic], f"{pid}: {topic} has no JSON message"
-        _resolve(msgs[topic][-1], rest.split("."))  # the whole path, not only its top field
+        try:  # the whole path, not only its top field
+            _resolve(msgs[topic][-1], rest.split("."))
+        except AssertionError as e:
+            raise AssertionError(f"{pid}: {path} does not resolve in {topic}: {e}") from None
     three_d = next(c for pid, c in layout["configById"].items() if pid.startswith("3D!"))
     for topic in three_d["topics"]:
         if topic not in missing:
