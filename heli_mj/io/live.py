@@ -13,8 +13,8 @@ changes no result (the simulation is stepped by the same calls, only later); a r
 than real time is not sped up, its worst lag is kept in `max_lag_s`. `wait_s` waits up to
 that long, before the first message, for a client to subscribe, so nothing is missed.
 
-Messages logged while no client is subscribed are dropped by the SDK (the static scene is
-republished every second, so a late client still draws it).
+Messages logged while no client is subscribed are dropped by the SDK (the scene, with the
+current plan, is republished every second, so a late client still draws it).
 
     from heli_mj.io.live import LiveSink
     land(LandingConfig(), sinks=[LiveSink(port=8765, realtime=True)])
