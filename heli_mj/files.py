@@ -18,6 +18,7 @@ import contextlib
 import errno
 import fcntl
 import os
+import signal
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -90,6 +91,16 @@ class FolderLock:
         self._fd: int | None = None
 
     def acquire(self) -> FolderLock:
+        # SIGINT/SIGTERM held back while the lock file is created and claimed: a signal in
+        # between would otherwise leave the file behind with no one to remove it
+        blocked = {signal.SIGINT, signal.SIGTERM}
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+        try:
+            return self._acquire()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    def _acquire(self) -> FolderLock:
         for _ in range(20):
             try:
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
