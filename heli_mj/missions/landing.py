@@ -5,6 +5,9 @@ the landing pilot, the touchdown judge, the loop — and its verdict.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +65,70 @@ def fly(
     return r, pilot
 
 
+@dataclass
+class LandingSetup:
+    """One landing wired and ready to fly (`build_landing`): the scene at its start state
+    `x0`, the pilot (not yet started), the judge, the onboard sensing of a realistic run (None
+    in the thesis's perfect sensing), the wave-off watch of a `LandingPilot` and the loop."""
+
+    cfg: LandingConfig
+    params: HeliParams
+    deck: DeckMotion
+    scene: Scene
+    pilot: Any
+    judge: TouchdownJudge
+    onboard: Onboard | None
+    watch: _WaveOffWatch | None
+    sim: Simulation
+    x0: np.ndarray
+
+
+def build_landing(
+    cfg: LandingConfig | None = None,
+    params: HeliParams | None = None,
+    deck: DeckMotion | None = None,
+    sinks: list | None = None,
+    wind=None,
+    keep_history: bool = False,
+    make_pilot: Callable[..., Any] = LandingPilot,
+) -> LandingSetup:
+    """The wiring of one landing, shared by `fly_sim` and the Gymnasium environment:
+    `make_pilot(params, cfg, deck, dt)` builds the pilot the loop calls (the landing pilot by
+    default). A pilot with `on_touchdown` is told of the touchdown by the judge (perfect
+    sensing) or by its weight-on-skids switches (realistic). Refusals: see `fly_sim`."""
+    cfg = cfg or LandingConfig()
+    params = params or HeliParams()
+    lim = cfg.mpc.limits
+    check_hover(trim(params), cfg.cascade.T_M_limits, lim.flap_rad, lim.euler_deg)
+    if deck is None:
+        deck = make_deck(cfg)
+    elif type(deck) not in TRUSTED_DECKS:
+        check_deck_motion(deck)
+    _check_start(cfg, params, deck)
+    sensing = cfg.sensing
+    scene = Scene(params, SceneConfig(timestep=cfg.timestep,
+                                      flight_sensors=sensing.realistic,
+                                      altimeter_body=sensing.altimeter.position_body))
+    dt = float(scene.model.opt.timestep) * cfg.control_every
+    pilot = make_pilot(params, cfg, deck, dt)
+    x0 = trim(params).x0.copy()
+    x0[POS] = deck_mean(deck) + np.asarray(cfg.start, dtype=float)
+    # the pilot learns of its touchdown from the judge (perfect sensing: the thesis) or from
+    # its own weight-on-skids switches (realistic); the judge keeps reading the truth
+    told = [pilot] if hasattr(pilot, "on_touchdown") else []
+    onboard = (Onboard(sensing, scene, deck, x0, float(scene.data.time), seed=cfg.seed,
+                       listeners=told, keep=keep_history)
+               if sensing.realistic else None)
+    judge = TouchdownJudge(scene, cfg.judge, listeners=[] if onboard else told)
+    watch = _WaveOffWatch(pilot) if isinstance(pilot, LandingPilot) else None
+    sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
+                     sinks=sinks, observers=[judge] + ([watch] if watch else []),
+                     perception=onboard,
+                     config={"landing": cfg.to_dict(), "seed": cfg.seed})
+    sim.init_state(x0)
+    return LandingSetup(cfg, params, deck, scene, pilot, judge, onboard, watch, sim, x0)
+
+
 def fly_sim(
     cfg: LandingConfig | None = None,
     params: HeliParams | None = None,
@@ -77,36 +144,11 @@ def fly_sim(
     and the planner's input limits (SimulationError), a deck motion of the caller's whose
     velocities and accelerations are not the derivatives of its poses, and a start on or
     below the deck's plane (ConfigError)."""
-    cfg = cfg or LandingConfig()
-    params = params or HeliParams()
-    lim = cfg.mpc.limits
-    check_hover(trim(params), cfg.cascade.T_M_limits, lim.flap_rad, lim.euler_deg)
-    if deck is None:
-        deck = make_deck(cfg)
-    elif type(deck) not in TRUSTED_DECKS:
-        check_deck_motion(deck)
-    _check_start(cfg, params, deck)
-    sensing = cfg.sensing
-    scene = Scene(params, SceneConfig(timestep=cfg.timestep,
-                                      flight_sensors=sensing.realistic,
-                                      altimeter_body=sensing.altimeter.position_body))
-    dt = float(scene.model.opt.timestep) * cfg.control_every
-    pilot = LandingPilot(params, cfg, deck, dt)
-    x0 = trim(params).x0.copy()
-    x0[POS] = deck_mean(deck) + np.asarray(cfg.start, dtype=float)
-    # the pilot learns of its touchdown from the judge (perfect sensing: the thesis) or from
-    # its own weight-on-skids switches (realistic); the judge keeps reading the truth
-    onboard = (Onboard(sensing, scene, deck, x0, float(scene.data.time), seed=cfg.seed,
-                       listeners=[pilot], keep=keep_history)
-               if sensing.realistic else None)
-    judge = TouchdownJudge(scene, cfg.judge, listeners=[] if onboard else [pilot])
-    watch = _WaveOffWatch(pilot)
-    sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
-                     sinks=sinks, observers=[judge, watch], perception=onboard,
-                     config={"landing": cfg.to_dict(), "seed": cfg.seed})
-    sim.init_state(x0)
+    run = build_landing(cfg, params, deck, sinks, wind, keep_history)
+    cfg, pilot, sim, judge, onboard, watch = (run.cfg, run.pilot, run.sim, run.judge,
+                                              run.onboard, run.watch)
     wall0 = time.perf_counter()
-    pilot.start(x0)
+    pilot.start(run.x0)
 
     def result() -> dict:
         r = judge.result()
