@@ -20,8 +20,7 @@ from heli_mj.missions.landing_config import (  # noqa: F401 - the landing's publ
     LandingConfig,
 )
 from heli_mj.missions.landing_pilot import LandingPilot, deck_mean
-from heli_mj.model.dynamics import rotation
-from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
+from heli_mj.model.geometry import skid_clearance
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import check_hover, trim
@@ -217,11 +216,8 @@ def _check_start(cfg: LandingConfig, params: HeliParams, deck: DeckMotion) -> No
     """The skids must start above the deck's plane (the judge calls a crossing a crash)."""
     ds = deck.state(0.0)
     s = deck_mean(deck) + np.asarray(cfg.start, dtype=float)
-    n_up = ds.normal_up
-    n_b = rotation(trim(params).euler0).T @ n_up
     # lowest skid corner above the plane, along its normal (as the loop measures it)
-    h = float((s - ds.position) @ n_up) + (
-        -SKID_HALF_LENGTH * abs(n_b[0]) - SKID_HALF_TRACK * abs(n_b[1]) + SKID_BOTTOM * n_b[2])
+    h = skid_clearance(s, trim(params).euler0, ds.position, ds.normal_up)
     if h < MIN_START_CLEARANCE:
         raise ConfigError(
             f"start {tuple(float(v) for v in cfg.start)!r} puts the skids {h:+.2f} m from the "
