@@ -5,6 +5,7 @@ Every ratio is measured within this one run (the machines are shared and noisy).
   python tools/bench.py                 # all sections
   python tools/bench.py --sections loop landing profile
   python tools/bench.py --sections predict   # deck predictors: update and predict costs
+  python tools/bench.py --sections env       # the Gymnasium environment: env_steps_per_s
 """
 
 from __future__ import annotations
@@ -587,10 +588,48 @@ def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
             "ray_nodes_landings": n}
 
 
+def bench_env(rounds: int = 3) -> dict:
+    """`env_steps_per_s`: the Gymnasium environment DeckLanding-v0 (thesis preset, reference
+    mode, zero offsets: the default landing) stepped through a whole episode, steps (control
+    ticks) per second of wall time, reset excluded; median of `rounds`, interleaved with the
+    same landing through `land` (no environment), whose ticks per second (approach plan
+    included) give `env_overhead` = land's rate / the environment's. `env_steps_per_s_skip5`:
+    the same episode at frame_skip 5 (5 ticks a step)."""
+    from heli_mj.envs.deck_landing import DeckLandingEnv
+    from heli_mj.missions.landing import LandingConfig, land
+
+    def episode(frame_skip: int) -> tuple[int, float]:
+        env = DeckLandingEnv(landing=LandingConfig(), randomize=False, frame_skip=frame_skip)
+        env.reset(seed=0)
+        a = np.zeros(env.action_space.shape, dtype=np.float32)
+        n, t0 = 0, time.perf_counter()
+        while True:
+            n += 1
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                return n, time.perf_counter() - t0
+
+    episode(1)  # warm caches (trim grid, QP structure)
+    rates, rates5, land_rates = [], [], []
+    n = 0
+    for _ in range(rounds):
+        n, wall = episode(1)
+        rates.append(n / wall)
+        n5, wall5 = episode(5)
+        rates5.append(n5 / wall5)
+        t0 = time.perf_counter()
+        r = land(LandingConfig())
+        land_rates.append(r["t_end"] / 0.004 / (time.perf_counter() - t0))
+    env_rate, land_rate = float(np.median(rates)), float(np.median(land_rates))
+    return {"env_steps_per_s": env_rate, "env_steps_per_s_skip5": float(np.median(rates5)),
+            "env_episode_steps": n, "env_land_ticks_per_s": land_rate,
+            "env_overhead": land_rate / env_rate}
+
+
 SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing,
             "profile": bench_profile, "levers": bench_levers, "render": bench_render,
             "video": bench_video_landing, "campaign": bench_campaign, "ray": bench_ray_nodes,
-            "predict": bench_predict, "sensing": bench_sensing}
+            "predict": bench_predict, "sensing": bench_sensing, "env": bench_env}
 
 
 def main() -> int:

@@ -1,0 +1,264 @@
+"""The Gymnasium environment `heli_mj/DeckLanding-v0`: Gymnasium's own checker, vector
+environments, seeding, the thesis landing through both action modes, the baseline against a
+random policy, rendering, bad input and the README's example."""
+
+from __future__ import annotations
+
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+
+import heli_mj.envs  # noqa: E402 - registers the environment
+from heli_mj.envs import ENV_ID  # noqa: E402
+from heli_mj.envs.deck_landing import DeckLandingEnv  # noqa: E402
+from heli_mj.envs.observation import PHASES  # noqa: E402
+from heli_mj.envs.policies import LandingPilotPolicy, RandomPolicy, evaluate  # noqa: E402
+from heli_mj.errors import ConfigError  # noqa: E402
+from heli_mj.missions.landing import fly_sim, land  # noqa: E402
+from heli_mj.missions.presets import preset  # noqa: E402
+from heli_mj.model.state import POS  # noqa: E402
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+FIGURES = ("v_norm", "v_par", "s_e", "alpha_e_deg", "t_touchdown", "safe")
+
+
+def _fly(env, policy, seed=0, max_steps=None):
+    obs, info = env.reset(seed=seed)
+    rewards, observations = [], [obs]
+    while True:
+        obs, r, terminated, truncated, info = env.step(policy(obs, info))
+        rewards.append(r)
+        observations.append(obs)
+        if terminated or truncated or (max_steps and len(rewards) >= max_steps):
+            return np.array(observations), np.array(rewards), info
+
+
+def test_registered_on_import():
+    assert ENV_ID in gymnasium.registry
+    env = gymnasium.make(ENV_ID)
+    assert isinstance(env.unwrapped, DeckLandingEnv)
+    env.close()
+
+
+@pytest.mark.parametrize("mode", ["reference", "rotor"])
+def test_gymnasium_env_checker_passes_without_warnings(mode):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gymnasium.make(ENV_ID, action_mode=mode, render_mode="rgb_array",
+                         render_size=(160, 128))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the checker reports through warnings
+        check_env(env.unwrapped)
+    env.close()
+
+
+def test_async_vector_env_runs():
+    venv = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="async")
+    try:
+        obs, info = venv.reset(seed=3)
+        assert obs.shape == (2, venv.single_observation_space.shape[0])
+        assert not np.array_equal(obs[0], obs[1])  # different deck phases
+        for _ in range(5):
+            obs, r, term, trunc, info = venv.step(np.zeros((2, 6), dtype=np.float32))
+        assert obs.shape[0] == 2 and np.all(np.isfinite(r)) and not term.any()
+        np.testing.assert_allclose(info["t"], 5 * 0.004, atol=1e-12)
+        assert all(venv.single_observation_space.contains(o) for o in obs)
+    finally:
+        venv.close()
+
+
+def test_spaces_are_finite_and_documented():
+    env = DeckLandingEnv()
+    box = env.observation_space
+    assert np.all(np.isfinite(box.low)) and np.all(np.isfinite(box.high))
+    lay = env.layout
+    assert lay.size == box.shape[0] == 13 + 9 * len(lay.horizons_s) + len(PHASES) + 2
+    assert env.action_space.shape == (6,)
+    assert DeckLandingEnv(action_mode="rotor").action_space.shape == (4,)
+
+
+def test_first_observation_is_the_start_relative_to_the_deck():
+    env = DeckLandingEnv(landing=preset("thesis", dt_pf=1.0), randomize=False)
+    obs, info = env.reset(seed=0)
+    ds = env.episode.deck.state(0.0)
+    sl = env.layout.slices
+    np.testing.assert_allclose(obs[sl["rel_position"]], np.array([3.0, 3.0, -8.0]) - ds.position,
+                               atol=1e-5)
+    np.testing.assert_allclose(obs[sl["deck_0s"]][0:3], ds.position, atol=1e-6)
+    np.testing.assert_allclose(obs[sl["deck_2s"]][3:6], env.episode.deck.state(2.0).euler,
+                               atol=1e-6)
+    assert obs[sl["phase"]][PHASES.index("approach")] == 1.0
+    assert obs[sl["on_deck"]][0] == 0.0 and obs[sl["time"]][0] == 0.0
+    assert info["t"] == 0.0 and info["t_contact"] is None
+
+
+def test_same_seed_same_episode_other_seed_another():
+    def run(seed):
+        env = DeckLandingEnv(preset="realistic", action_mode="rotor")
+        return _fly(env, RandomPolicy(env, seed=1), seed=seed, max_steps=150)
+
+    a, b, c = run(7), run(7), run(8)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert not np.array_equal(a[0][0], c[0][0])
+
+
+def test_reference_mode_zero_offsets_is_the_thesis_landing():
+    cfg = preset("thesis", dt_pf=2.5)
+    want = land(cfg)
+    env = DeckLandingEnv(landing=cfg, randomize=False)
+    _, rewards, info = _fly(env, LandingPilotPolicy(env))
+    assert info["outcome"] == "safe"
+    for k in FIGURES:
+        assert info["verdict"][k] == want[k], k  # to the bit
+    assert rewards[-1] > 90.0  # the terminal term
+
+
+def test_realistic_reference_mode_flies_the_same_estimate_as_fly_sim():
+    # the estimate the policy sees is made once per tick, before the tick, as in the loop:
+    # over the first 3 s the flight is fly_sim's to the bit
+    cfg = preset("realistic", dt_pf=0.5, max_time=3.0, seed=4)
+    _, _, sim = fly_sim(cfg)
+    env = DeckLandingEnv(landing=cfg, randomize=False)
+    _, _, info = _fly(env, LandingPilotPolicy(env))
+    assert info["outcome"] == "time_limit" and info["t"] == pytest.approx(sim.t)
+    np.testing.assert_array_equal(env.episode.scene.heli_state(), sim.scene.heli_state())
+    # every tick's estimation error (truth minus estimate); the environment has made one
+    # more estimate, the next tick's, for the last observation
+    want, got = sim.perception.errors, env.episode.onboard.errors
+    assert len(got) == len(want) + 1 and got[-1][0] == pytest.approx(cfg.max_time)
+    np.testing.assert_array_equal([t for t, _ in got[:-1]], [t for t, _ in want])
+    np.testing.assert_array_equal(np.array([e for _, e in got[:-1]]),
+                                  np.array([e for _, e in want]))
+    assert not np.array_equal(info["x"], env.episode.scene.heli_state())  # an estimate
+
+
+def test_rotor_mode_with_the_cascade_output_lands_as_the_thesis():
+    cfg = preset("thesis", dt_pf=2.5)
+    want = land(cfg)
+    env = DeckLandingEnv(landing=cfg, randomize=False, action_mode="rotor")
+    _, _, info = _fly(env, LandingPilotPolicy(env))
+    assert info["outcome"] == "safe"
+    got = info["verdict"]
+    # the same inputs but for their float32 normalisation
+    for k, tol in (("v_norm", 1e-4), ("v_par", 1e-4), ("s_e", 1e-4), ("alpha_e_deg", 1e-3)):
+        assert got[k] == pytest.approx(want[k], abs=tol), k
+
+
+def test_landing_pilot_scores_clearly_above_random():
+    env = DeckLandingEnv(action_mode="rotor")
+    seeds = range(3)
+    pilot = evaluate(env, LandingPilotPolicy(env), seeds)
+    rand = evaluate(env, RandomPolicy(env, seed=0), seeds)
+    assert all(e["outcome"] == "safe" for e in pilot), [e["outcome"] for e in pilot]
+    assert all(e["outcome"] == "crash" for e in rand), [e["outcome"] for e in rand]
+    assert min(e["return"] for e in pilot) > max(e["return"] for e in rand) + 100.0
+
+
+def test_frame_skip_holds_the_action_over_ticks():
+    env = DeckLandingEnv(frame_skip=5)
+    assert env.metadata["render_fps"] == 250  # the class default, until a reset
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(6, dtype=np.float32))
+    assert info["t"] == pytest.approx(5 * 0.004)
+    assert env.metadata["render_fps"] == pytest.approx(50.0)
+
+
+def test_reference_offset_moves_the_helicopter_by_it():
+    # 1 m up (NED z is down) on the reference: after the cascade's step response (31 %
+    # overshoot at 1.5 s) the helicopter flies 1 m above the unoffset flight
+    def fly(dz):
+        env = DeckLandingEnv(landing=preset("thesis"), randomize=False)
+        env.reset(seed=0)
+        act = np.array([0, 0, dz, 0, 0, 0], dtype=np.float32)
+        for _ in range(1250):  # 5 s, the approach plan
+            env.step(act)
+        return env.episode.scene.heli_state()[POS]
+
+    d = fly(-1.0) - fly(0.0)
+    np.testing.assert_allclose(d, [0.0, 0.0, -1.0], atol=0.01)
+
+
+def test_crash_ends_the_episode_with_the_crash_term():
+    env = DeckLandingEnv(action_mode="rotor")
+    env.reset(seed=0)
+    act = np.array([1.0, 1.0, 0.0, 0.0], dtype=np.float32)  # full flapping: it rolls over
+    for _ in range(2000):
+        _, r, terminated, truncated, info = env.step(act)
+        if terminated or truncated:
+            break
+    assert terminated and info["outcome"] == "crash" and r < -99.0
+    assert "tilt" in info["why"]
+    with pytest.raises(ConfigError, match="reset"):
+        env.step(act)
+
+
+def test_render_rgb_array_shows_the_scene():
+    env = DeckLandingEnv(render_mode="rgb_array", render_size=(320, 240))
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5.0  # not a blank image
+    env.step(np.zeros(6, dtype=np.float32))
+    assert env.render().shape == (240, 320, 3)
+    env.reset(seed=1)  # a new scene: a new context
+    assert env.render().shape == (240, 320, 3)
+    env.close()
+    env.close()
+    assert DeckLandingEnv().render() is None
+
+
+def test_options_take_a_preset_or_a_landing_config():
+    env = DeckLandingEnv()
+    env.reset(seed=0, options={"preset": "realistic"})
+    assert env.episode.onboard is not None
+    env.reset(seed=0, options={"landing": preset("thesis", start=(1.0, -2.0, -6.0))})
+    assert env.episode.onboard is None
+    assert tuple(env.episode.cfg.start) == (1.0, -2.0, -6.0)
+    with pytest.raises(ConfigError, match="allowed: preset, landing"):
+        env.reset(options={"deck_scale": 2})
+    with pytest.raises(ConfigError, match="not one of"):
+        env.reset(options={"preset": "stormy"})
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"preset": "stormy"}, "preset='stormy' is not one of"),
+    ({"action_mode": "thrust"}, "action_mode='thrust'"),
+    ({"render_mode": "human"}, "render_mode='human'"),
+    ({"frame_skip": 0}, "frame_skip=0"),
+    ({"horizons_s": (0.0, 20.0)}, r"horizons_s=\(0.0, 20.0\) must be numbers in \[0, 10\]"),
+    ({"rotor_scale": (0.1, 0.1, 80.0)}, "rotor_scale"),
+    ({"landing": {"dt_pf": 1.0}}, "must be a LandingConfig"),
+])
+def test_bad_arguments_are_one_line_config_errors(kwargs, match):
+    with pytest.raises(ConfigError, match=match) as e:
+        DeckLandingEnv(**kwargs)
+    assert "\n" not in str(e.value)
+
+
+def test_bad_actions_are_refused():
+    env = DeckLandingEnv()
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match="shape"):
+        env.step(np.zeros(4))
+    with pytest.raises(ConfigError, match="not finite"):
+        env.step(np.full(6, np.nan))
+
+
+def _readme_block() -> str:
+    text = README.read_text()
+    sec = text[text.index("## Gymnasium environment"):]
+    sec = sec[:sec.index("\n## ", 3)]
+    return re.findall(r"```python\n(.*?)```", sec, flags=re.S)[0]
+
+
+def test_readme_example_runs(capsys):
+    exec(compile(_readme_block(), "README.md[Gymnasium environment]", "exec"),
+         {"__name__": "readme"})
+    out = capsys.readouterr().out
+    assert "observation (65,)" in out and "return" in out
