@@ -8,20 +8,18 @@ import re
 import warnings
 from pathlib import Path
 
+import gymnasium
 import numpy as np
 import pytest
 
-gymnasium = pytest.importorskip("gymnasium")
-
-import heli_mj.envs  # noqa: E402 - registers the environment
-from heli_mj.envs import ENV_ID  # noqa: E402
-from heli_mj.envs.deck_landing import DeckLandingEnv  # noqa: E402
-from heli_mj.envs.observation import PHASES  # noqa: E402
-from heli_mj.envs.policies import LandingPilotPolicy, RandomPolicy, evaluate  # noqa: E402
-from heli_mj.errors import ConfigError  # noqa: E402
-from heli_mj.missions.landing import fly_sim, land  # noqa: E402
-from heli_mj.missions.presets import preset  # noqa: E402
-from heli_mj.model.state import POS  # noqa: E402
+from heli_mj.envs import ENV_ID  # importing it registers the environment
+from heli_mj.envs.deck_landing import DeckLandingEnv
+from heli_mj.envs.observation import PHASES
+from heli_mj.envs.policies import LandingPilotPolicy, RandomPolicy, evaluate
+from heli_mj.errors import ConfigError
+from heli_mj.missions.landing import fly_sim, land
+from heli_mj.missions.presets import preset
+from heli_mj.model.state import POS
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 FIGURES = ("v_norm", "v_par", "s_e", "alpha_e_deg", "t_touchdown", "safe")
@@ -57,17 +55,27 @@ def test_gymnasium_env_checker_passes_without_warnings(mode):
     env.close()
 
 
-def test_async_vector_env_runs():
-    venv = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="async")
+def test_async_vector_env_runs_and_resets_ended_episodes():
+    venv = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="async",
+                              action_mode="rotor")
     try:
         obs, info = venv.reset(seed=3)
         assert obs.shape == (2, venv.single_observation_space.shape[0])
         assert not np.array_equal(obs[0], obs[1])  # different deck phases
         for _ in range(5):
-            obs, r, term, trunc, info = venv.step(np.zeros((2, 6), dtype=np.float32))
-        assert obs.shape[0] == 2 and np.all(np.isfinite(r)) and not term.any()
+            obs, r, term, trunc, info = venv.step(np.zeros((2, 4), dtype=np.float32))
+        assert np.all(np.isfinite(r)) and not term.any()
         np.testing.assert_allclose(info["t"], 5 * 0.004, atol=1e-12)
         assert all(venv.single_observation_space.contains(o) for o in obs)
+        rng = np.random.default_rng(0)  # random rotor inputs crash within a few seconds
+        for _ in range(1500):
+            obs, r, term, trunc, info = venv.step(rng.uniform(-1, 1, (2, 4)).astype(np.float32))
+            if term.any():
+                break
+        i = int(np.argmax(term))
+        assert info["outcome"][i] == "crash" and r[i] < -99.0
+        obs, r, term, trunc, info = venv.step(np.zeros((2, 4), dtype=np.float32))
+        assert info["t"][i] == 0.0  # the ended episode was reset
     finally:
         venv.close()
 
@@ -198,6 +206,17 @@ def test_crash_ends_the_episode_with_the_crash_term():
         env.step(act)
 
 
+def test_a_wave_off_ends_the_episode():
+    # 0.3 s to come down 10 m cannot be planned (tests/test_landing.py): the pilot waves off,
+    # holds the hover 3 s and ends the run
+    cfg = preset("thesis", touchdown_s=0.3, timing="fixed", hover_height=10.0, approach_s=0.3)
+    env = DeckLandingEnv(landing=cfg, randomize=False)
+    _, rewards, info = _fly(env, LandingPilotPolicy(env))
+    assert info["outcome"] == "waved_off" and info["verdict"]["waved_off"]
+    assert not info["verdict"]["touched_down"]
+    assert rewards[-1] > -1.0  # no terminal penalty by default
+
+
 def test_render_rgb_array_shows_the_scene():
     env = DeckLandingEnv(render_mode="rgb_array", render_size=(320, 240))
     env.reset(seed=0)
@@ -224,6 +243,10 @@ def test_options_take_a_preset_or_a_landing_config():
         env.reset(options={"deck_scale": 2})
     with pytest.raises(ConfigError, match="not one of"):
         env.reset(options={"preset": "stormy"})
+    with pytest.raises(ConfigError, match="give one"):
+        env.reset(options={"preset": "thesis", "landing": preset("thesis")})
+    with pytest.raises(ConfigError, match="not within max_distance_m=40"):
+        env.reset(options={"landing": preset("thesis", start=(30.0, 30.0, -8.0))})
 
 
 @pytest.mark.parametrize("kwargs, match", [

@@ -6,7 +6,8 @@ control tick (or `frame_skip` ticks) per step, with a policy either setting the 
 (`action_mode="rotor"`) or offsetting the translational reference of the thesis's cascade
 (`action_mode="reference"`). Importing this package registers it as
 `heli_mj/DeckLanding-v0`, so `gymnasium.make("heli_mj/DeckLanding-v0")` works;
-`LandingPilotPolicy` is the thesis's landing pilot as a policy (the baseline).
+`LandingPilotPolicy` is the thesis's landing pilot as a policy (the baseline), `evaluate`
+flies one episode per seed.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ ENV_ID = "heli_mj/DeckLanding-v0"
 _EXPORTS = {
     "DeckLandingEnv": "heli_mj.envs.deck_landing",
     "LandingPilotPolicy": "heli_mj.envs.policies",
+    "RandomPolicy": "heli_mj.envs.policies",
+    "evaluate": "heli_mj.envs.policies",
     "RewardConfig": "heli_mj.envs.reward",
 }
 

@@ -187,6 +187,9 @@ class DeckLandingEnv(gymnasium.Env):
         cfg = options.get("landing")
         if cfg is not None and not isinstance(cfg, LandingConfig):
             raise ConfigError(f"reset option landing={cfg!r} must be a LandingConfig")
+        if cfg is not None and options.get("preset") is not None:
+            raise ConfigError("reset options preset and landing: give one (a preset is a "
+                              "LandingConfig, heli_mj.missions.presets.preset(name))")
         if cfg is None:
             name = options.get("preset")
             if name is None:
@@ -205,6 +208,10 @@ class DeckLandingEnv(gymnasium.Env):
                 deck_spec = dataclasses.replace(deck_spec, seed=seed_deck)
         deck = None if deck_spec is None else deck_spec.build(cfg.dt_pf)
         wind = None if self.gust is None else self.gust.build()
+        far = float(np.linalg.norm(cfg.start))
+        if far >= self.max_distance_m:
+            raise ConfigError(f"start {tuple(cfg.start)!r} is {far:.1f} m from the deck, not "
+                              f"within max_distance_m={self.max_distance_m:g} m")
         make_pilot = OffsetLandingPilot if self.action_mode == "reference" else RotorPilot
         run = build_landing(cfg, self.params, deck, wind=wind, make_pilot=make_pilot)
         self.episode = run
