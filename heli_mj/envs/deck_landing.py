@@ -178,6 +178,10 @@ class DeckLandingEnv(gymnasium.Env):
 
     # -- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start a new landing. `options`: "preset" (a preset's name) or "landing" (a
+        LandingConfig) for this episode instead of the environment's; with `randomize`, the
+        deck phase, the sensor noise seed and a sea-state deck's wave seed are drawn from the
+        environment's generator (seeded by `seed`)."""
         super().reset(seed=seed)
         options = dict(options or {})
         bad = sorted(set(options) - set(OPTIONS))
@@ -233,6 +237,7 @@ class DeckLandingEnv(gymnasium.Env):
         return self._observation(), self._info()
 
     def step(self, action):
+        """Fly `frame_skip` control ticks with the action (clipped to [-1, 1]) held."""
         if self._done or self.episode is None:
             raise ConfigError("the episode is over: call reset() before step()")
         a = np.asarray(action, dtype=float).reshape(-1)
