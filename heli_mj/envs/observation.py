@@ -85,30 +85,23 @@ class ObservationLayout:
               deck_mean: np.ndarray, pad_offset: np.ndarray, phase: str | None,
               on_deck: bool, time_fraction: float) -> np.ndarray:
         """The observation (a fresh float32 array, clipped to the bounds)."""
-        out = np.empty(self.size)
         pad = deck_now.position + deck_now.R @ pad_offset
         s = x[POS]
-        out[0:3] = s - pad
-        out[3:6] = x[VEL] - deck_now.point_velocity(s)
-        eul = x[EUL].copy()
+        eul = x[EUL].tolist()
         eul[2] = (eul[2] + math.pi) % (2.0 * math.pi) - math.pi
-        out[6:9] = eul
-        out[9:12] = x[RATE]
-        out[12] = skid_clearance(s, x[EUL], deck_now.position, deck_now.normal_up)
-        i = 13
+        vals = [*(s - pad).tolist(), *(x[VEL] - deck_now.point_velocity(s)).tolist(), *eul,
+                *x[RATE].tolist(),
+                skid_clearance(s, x[EUL], deck_now.position, deck_now.normal_up)]
+        m0, m1, m2 = deck_mean.tolist()
         for ds in predicted:
-            out[i:i + 3] = ds.position - deck_mean
-            out[i + 3:i + 6] = ds.euler
-            out[i + 6:i + 9] = ds.velocity
-            i += 9
-        onehot = out[i:i + len(PHASES)]
-        onehot[:] = 0.0
+            p0, p1, p2 = ds.position.tolist()
+            vals += (p0 - m0, p1 - m1, p2 - m2, *ds.euler.tolist(), *ds.velocity.tolist())
+        onehot = [0.0] * len(PHASES)
         if phase in PHASES:
             onehot[PHASES.index(phase)] = 1.0
-        i += len(PHASES)
-        out[i] = 1.0 if on_deck else 0.0
-        out[i + 1] = time_fraction
-        obs = out.astype(np.float32)
+        vals += onehot
+        vals += (1.0 if on_deck else 0.0, time_fraction)
+        obs = np.array(vals, dtype=np.float32)
         if not np.isfinite(obs).all():  # a diverged flight: the episode ends on it
             np.nan_to_num(obs, copy=False, nan=0.0)
         return np.clip(obs, self.low, self.high, out=obs)

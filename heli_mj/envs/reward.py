@@ -34,8 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from heli_mj.model.dynamics import rotation
-from heli_mj.model.geometry import SKID_BOTTOM, skid_clearance
+from heli_mj.model.geometry import SKID_BOTTOM, body_components, skid_clearance
 from heli_mj.model.state import EUL, POS, VEL
 from heli_mj.settings import check_settings, setting
 from heli_mj.sim.touchdown_config import TouchdownConfig
@@ -73,14 +72,17 @@ def touchdown_terms(x: np.ndarray, ds: DeckState, pad_offset: np.ndarray
     docstring); v_n > 0 when closing."""
     s = x[POS]
     n = ds.normal_up
-    seat = ds.position + ds.R @ pad_offset + SKID_BOTTOM * n
-    d = float(np.linalg.norm(s - seat))
+    n0, n1, n2 = n.tolist()
+    seat = (ds.position + ds.R @ pad_offset + SKID_BOTTOM * n).tolist()
+    s0, s1, s2 = s.tolist()
+    d = math.sqrt((s0 - seat[0]) ** 2 + (s1 - seat[1]) ** 2 + (s2 - seat[2]) ** 2)
     h = skid_clearance(s, x[EUL], ds.position, n)
-    v_rel = x[VEL] - ds.point_velocity(s)
-    vn = -float(v_rel @ n)
-    v_par = float(np.linalg.norm(v_rel + vn * n))
-    up_b = -rotation(x[EUL])[:, 2]  # -k_B in NED (R of eq. 2.7-2.10)
-    alpha = math.degrees(math.acos(min(1.0, max(-1.0, float(up_b @ n)))))
+    r0, r1, r2 = (x[VEL] - ds.point_velocity(s)).tolist()
+    vn = -(r0 * n0 + r1 * n1 + r2 * n2)
+    v_par = math.sqrt((r0 + vn * n0) ** 2 + (r1 + vn * n1) ** 2 + (r2 + vn * n2) ** 2)
+    # -k_B . N_pf = -(R^T N_pf)_z, R of eq. 2.7-2.10
+    cos_alpha = -body_components(x[EUL], (n0, n1, n2))[2]
+    alpha = math.degrees(math.acos(min(1.0, max(-1.0, cos_alpha))))
     return d, h, vn, v_par, alpha
 
 
