@@ -285,3 +285,63 @@ def test_readme_example_runs(capsys):
          {"__name__": "readme"})
     out = capsys.readouterr().out
     assert "observation (65,)" in out and "return" in out
+
+
+def test_reward_terms_follow_the_documented_formula():
+    from heli_mj.envs.reward import RewardConfig, step_reward
+    from heli_mj.model.geometry import SKID_BOTTOM, skid_clearance
+    from heli_mj.sim.touchdown_config import TouchdownConfig
+    from heli_mj.world.deck import SinusoidDeck
+
+    ds = SinusoidDeck(scale=0.0).state(0.0)  # a still, level deck at the origin
+    lim, cfg = TouchdownConfig(), RewardConfig()
+    x = np.zeros(12)
+    x[2] = -SKID_BOTTOM  # sitting on the pad, level, at rest
+    zero = np.zeros(6)
+    assert step_reward(cfg, lim, x, ds, np.zeros(3), zero, 0.004) == pytest.approx(0.0, abs=1e-12)
+    x[5] = lim.v_norm_max  # closing at the limit, on the deck: one unit of the criteria
+    assert step_reward(cfg, lim, x, ds, np.zeros(3), zero, 0.5) == pytest.approx(-0.5 * 1.0)
+    x[5] = -1.0  # climbing 2 m above its seat: only the distance, 0.1 per m and s
+    x[2] = -SKID_BOTTOM - 2.0
+    assert step_reward(cfg, lim, x, ds, np.zeros(3), zero, 1.0) == pytest.approx(-0.2)
+    x[5] = 0.0
+    x[6] = np.radians(lim.alpha_max_deg)  # hovering rolled to the tilt limit: one unit, weighed
+    h = skid_clearance(x[POS], x[6:9], ds.position, ds.normal_up)  # by the skids' height
+    assert 1.5 < h < 2.0
+    got = step_reward(cfg, lim, x, ds, np.zeros(3), zero, 1.0)
+    assert got == pytest.approx(-(0.2 + np.exp(-h / 1.0)))
+
+
+def test_observe_truth_shows_the_truth_and_the_estimate_otherwise():
+    cfg = preset("realistic", dt_pf=1.0)
+    seen = {}
+    for truth in (False, True):
+        env = DeckLandingEnv(landing=cfg, randomize=False, observe_truth=truth)
+        env.reset(seed=0)
+        for _ in range(100):
+            obs, _, _, _, info = env.step(np.zeros(6, dtype=np.float32))
+        sl = env.layout.slices["rel_position"]
+        pad = env.episode.deck.state(info["t"]).position
+        seen[truth] = (obs[sl], (env.episode.scene.heli_state()[POS] - pad), info["x"][POS] - pad)
+    np.testing.assert_allclose(seen[True][0], seen[True][1], atol=1e-5)  # float32
+    np.testing.assert_allclose(seen[False][0], seen[False][2], atol=1e-5)
+    assert np.abs(seen[False][0] - seen[False][1]).max() > 1e-4  # the estimate is not exact
+
+
+def test_sea_state_deck_and_gust_are_flown():
+    from heli_mj.missions.scenario import DeckSpec, GustSpec
+
+    def fly(gust, seed):
+        env = DeckLandingEnv(action_mode="rotor", deck=DeckSpec(model="seastate", sea_state=4),
+                             gust=gust)
+        obs0, _ = env.reset(seed=seed)
+        for _ in range(250):
+            obs, *_ = env.step(np.zeros(4, dtype=np.float32))
+        return obs0, env.episode.scene.heli_state()
+
+    calm, x_calm = fly(None, 0)
+    other, _ = fly(None, 1)
+    _, x_gust = fly(GustSpec(kind="step", t0=0.0), 0)
+    sl = DeckLandingEnv().layout.slices["deck_1s"]
+    assert not np.allclose(calm[sl], other[sl])  # another wave seed, another deck motion
+    assert np.linalg.norm(x_gust[POS] - x_calm[POS]) > 0.05  # the gust pushed it
