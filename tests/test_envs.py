@@ -345,3 +345,32 @@ def test_sea_state_deck_and_gust_are_flown():
     sl = DeckLandingEnv().layout.slices["deck_1s"]
     assert not np.allclose(calm[sl], other[sl])  # another wave seed, another deck motion
     assert np.linalg.norm(x_gust[POS] - x_calm[POS]) > 0.05  # the gust pushed it
+
+
+def test_sinks_log_each_episode_and_change_no_number(tmp_path):
+    from mcap.reader import make_reader
+
+    from heli_mj.io import McapSink
+
+    cfg = preset("thesis", dt_pf=1.0, max_time=2.0)
+
+    def fly(sinks):
+        env = DeckLandingEnv(landing=cfg, randomize=False, sinks=sinks)
+        obs, rewards, info = _fly(env, LandingPilotPolicy(env))
+        env.reset(seed=0)  # episode 1: left unfinished, its sinks closed by close()
+        env.step(np.zeros(6, dtype=np.float32))
+        env.close()
+        return obs, rewards, info
+
+    logged = fly(lambda n: [McapSink(tmp_path / f"ep{n}.mcap")])
+    plain = fly(None)
+    np.testing.assert_array_equal(logged[0], plain[0])
+    np.testing.assert_array_equal(logged[1], plain[1])
+    assert logged[2]["outcome"] == "time_limit"
+    for n, t_end, n_min in ((0, 2.0, 190), (1, 0.004, 1)):  # /state at 100 Hz
+        with open(tmp_path / f"ep{n}.mcap", "rb") as f:
+            times = [m.log_time for _, ch, m in make_reader(f).iter_messages()
+                     if ch.topic == "/state"]
+        assert len(times) >= n_min and max(times) / 1e9 <= t_end + 1e-9
+    with pytest.raises(ConfigError, match="sinks=.*function of the episode number"):
+        DeckLandingEnv(sinks=[McapSink(tmp_path / "x.mcap")])

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium
@@ -47,7 +48,7 @@ from heli_mj.envs.observation import (
 )
 from heli_mj.envs.pilots import OffsetLandingPilot, RotorPilot
 from heli_mj.envs.reward import RewardConfig, step_reward
-from heli_mj.errors import ConfigError, SimulationError
+from heli_mj.errors import ConfigError, SimulationError, SinkError
 from heli_mj.missions.landing import LandingSetup, build_landing
 from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.missions.landing_pilot import deck_mean
@@ -86,6 +87,10 @@ class DeckLandingEnv(gymnasium.Env):
       render_mode     None or "rgb_array" (the video's EGL renderer, chase camera)
       render_size     (width, height) of rendered frames, pixels
       params          HeliParams (default Table 2.1)
+      sinks           sinks(n) -> the loop's sinks for episode n = 0, 1, ... (e.g.
+                      [McapSink(f"ep{n}.mcap")], heli_mj.io): started at reset, handed the
+                      verdict and closed at the episode's end (at the next reset or close()
+                      if it is left unfinished); they observe, they change no number
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 250}
@@ -109,10 +114,14 @@ class DeckLandingEnv(gymnasium.Env):
         render_mode: str | None = None,
         render_size: tuple = (640, 480),
         params: HeliParams | None = None,
+        sinks: Callable[[int], list] | None = None,
     ):
         _check_choice("preset", preset, PRESETS)
         _check_choice("action_mode", action_mode, ACTION_MODES)
         _check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
+        if sinks is not None and not callable(sinks):
+            raise ConfigError(f"sinks={sinks!r} must be a function of the episode number "
+                              "returning a list of sinks")
         if landing is not None and not isinstance(landing, LandingConfig):
             raise ConfigError(f"landing={landing!r} must be a LandingConfig")
         if deck is not None and not isinstance(deck, DeckSpec):
@@ -164,6 +173,9 @@ class DeckLandingEnv(gymnasium.Env):
         self._ahead: _PerceiveAhead | None = None
         self._renderer = None
         self._done = True
+        self.sinks = sinks
+        self._episodes = 0  # episodes started
+        self._open_sinks: list = []
         self._x_pilot: np.ndarray | None = None
 
     # -- actions -----------------------------------------------------------------------------
@@ -217,7 +229,11 @@ class DeckLandingEnv(gymnasium.Env):
             raise ConfigError(f"start {tuple(cfg.start)!r} is {far:.1f} m from the deck, not "
                               f"within max_distance_m={self.max_distance_m:g} m")
         make_pilot = OffsetLandingPilot if self.action_mode == "reference" else RotorPilot
-        run = build_landing(cfg, self.params, deck, wind=wind, make_pilot=make_pilot)
+        self._close_sinks()  # an unfinished episode's
+        sinks = [] if self.sinks is None else list(self.sinks(self._episodes))
+        self._episodes += 1
+        run = build_landing(cfg, self.params, deck, sinks=sinks, wind=wind,
+                            make_pilot=make_pilot)
         self.episode = run
         self.tick_s = run.scene.timestep * cfg.control_every
         self.metadata = {**self.metadata, "render_fps": 1.0 / (self.tick_s * self.frame_skip)}
@@ -234,6 +250,7 @@ class DeckLandingEnv(gymnasium.Env):
         self._t_contact: float | None = None
         self._now()
         self._look()
+        self._start_sinks(run)
         return self._observation(), self._info()
 
     def step(self, action):
@@ -279,7 +296,12 @@ class DeckLandingEnv(gymnasium.Env):
                         ticks * self.tick_s)
         if terminated:
             r += self.reward_config.terminal(self._outcome)
-        return self._observation(), float(r), terminated, truncated, self._info()
+        info = self._info()
+        if self._done and self._open_sinks:
+            for sk in self._open_sinks:
+                sk.finish(info["verdict"])
+            self._close_sinks()
+        return self._observation(), float(r), terminated, truncated, info
 
     def render(self):
         if self.render_mode != "rgb_array" or self.episode is None:
@@ -292,11 +314,38 @@ class DeckLandingEnv(gymnasium.Env):
         return self._renderer.frame(run.scene, run.sim.t, self._ds.normal_up)
 
     def close(self) -> None:
+        self._close_sinks()
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
 
     # -- the episode -------------------------------------------------------------------------
+    def _start_sinks(self, run: LandingSetup) -> None:
+        try:
+            for sk in run.sim.sinks:
+                sk.start(run.sim)
+                self._open_sinks.append(sk)
+        except BaseException:
+            self._close_sinks()
+            raise
+
+    def _close_sinks(self) -> None:
+        """Close every open sink; a sink that failed to write fails here, as in
+        `run_with_sinks` (a SinkError naming its files, once all are closed)."""
+        sinks, self._open_sinks = self._open_sinks, []
+        failures: list[Exception] = []
+        for sk in sinks:
+            try:
+                sk.close()
+            except Exception as e:  # noqa: BLE001 - every sink is closed; reported below
+                failures.append(e)
+        if failures:
+            bugs = [e for e in failures if not isinstance(e, SinkError)]
+            if bugs:
+                raise bugs[0]
+            raise SinkError("; ".join(str(e) for e in failures),
+                            files=[f for e in failures for f in e.files])
+
     def _now(self) -> None:
         """The truth and the deck at the simulation's time (after a tick, or at the start)."""
         run = self.episode
