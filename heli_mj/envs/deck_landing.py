@@ -12,7 +12,8 @@ Actions (`action_mode`), a Box in [-1, 1] (clipped):
   the default scale (0.1 rad, 0.1 rad, T_M0, T_T0) reaches 0 N and twice the trim thrusts.
 - "reference" (6): offsets (position, m; velocity, m/s; NED) = `reference_scale` * action added
   to the translational reference of the thesis's landing pilot (6.2.3, its MPC plans tracked
-  by the cascade of 4.3.6): zero offsets fly the thesis landing to the bit.
+  by the cascade of 4.3.6): zero offsets fly the thesis landing to the bit. After touchdown
+  the pilot cuts the collective whatever the offsets.
 
 Observations: `heli_mj.envs.observation` (the estimate, or the truth with `observe_truth`, the
 helicopter relative to the deck, the deck over a short horizon, the phase). Reward:
