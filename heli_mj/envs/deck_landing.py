@@ -21,13 +21,14 @@ helicopter relative to the deck, the deck over a short horizon, the phase). Rewa
 
 An episode ends (`terminated`) when the judge has watched the touchdown for its settle time
 (verdict safe or unsafe), on a crash (the judge's: a non-skid part first on the deck, a crossing
-of the deck plane, a tip-over; the environment's: a tilt beyond `max_tilt_deg` or a distance
-from the pad beyond `max_distance_m` before touchdown, a non-finite state, MuJoCo failing), or
-when the landing pilot waves off (reference mode); it is `truncated` at the landing's
-`max_time` (simulated seconds). `info` holds `t`, `x` (the 12-state the onboard pilot is
-handed: the estimate in realistic sensing), `phase`, `t_contact` (when the pilot learnt of its
-touchdown, or None) and, at the end, `outcome` (safe, unsafe, crash, waved_off) and `verdict`
-(the judge's result).
+of the deck plane, a tip-over; the environment's: a tilt beyond `max_tilt_deg` before the
+first contact, the CG farther than `max_distance_m` from the deck's origin, a non-finite
+state, MuJoCo failing), or when the landing pilot waves off (reference mode); it is
+`truncated` at the landing's `max_time` (simulated seconds). `info` holds `t`, `x` (the
+12-state the onboard pilot is handed: the estimate in realistic sensing), `phase`,
+`t_contact` (when the pilot learnt of its touchdown, or None) and, at the end, `outcome`
+(safe, unsafe, crash, waved_off, or time_limit when truncated), `why` (the reason in words)
+and `verdict` (the judge's result).
 """
 
 from __future__ import annotations
@@ -82,9 +83,9 @@ class DeckLandingEnv(gymnasium.Env):
       reward          RewardConfig
       rotor_scale     (a, b, T_M, T_T) per unit action, rad, rad, N, N (rotor mode)
       reference_scale (position m, velocity m/s) per unit action (reference mode)
-      max_tilt_deg    a tilt of the body from the vertical beyond this (before touchdown)
-                      is a crash
-      max_distance_m  a CG farther than this from the pad is a crash
+      max_tilt_deg    a tilt of the body from the vertical beyond this (before the first
+                      contact) is a crash
+      max_distance_m  a CG farther than this from the deck's origin is a crash
       render_mode     None or "rgb_array" (the video's EGL renderer, chase camera)
       render_size     (width, height) of rendered frames, pixels
       params          HeliParams (default Table 2.1)
