@@ -18,7 +18,8 @@ from heli_mj.missions.landing_pilot import LandingPilot
 
 
 class LandingPilotPolicy:
-    """The thesis's landing pilot as a policy (see the module docstring)."""
+    """The thesis's landing pilot as a policy of one (not vectorised) environment, which it
+    reads for each episode's configuration (see the module docstring)."""
 
     def __init__(self, env):
         self.env = env.unwrapped
