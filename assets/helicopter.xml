@@ -84,6 +84,12 @@
       <!-- rotor hubs at Table 2.1's positions (FRD (0, 0, -0.235) and (-0.91, 0, -0.08)) -->
       <site name="main_rotor" pos="0 0 0.235" size="0.02" rgba="1 1 0 1"/>
       <site name="tail_rotor" pos="-0.91 0 0.08" size="0.02" rgba="1 1 0 1"/>
+      <!-- the downward fiducial camera (the vision sensor's default mount and intrinsics):
+           15 cm below the centre of gravity (FRD (0, 0, 0.15)), looking down, the image's
+           top towards the nose (MuJoCo camera x = body right, y = forward); 640 x 480 px,
+           90 deg horizontal field of view: f = 320 px, vertical fovy = 2 atan(240 / 320) -->
+      <camera name="down_camera" pos="0 0 -0.15" xyaxes="0 -1 0 1 0 0"
+              fovy="73.7397952917" resolution="640 480"/>
       <!-- at the centre of gravity, for an IMU (gyro, accelerometer) -->
       <site name="imu" pos="0 0 0" size="0.01"/>
       <!-- skid bottoms (tube axis z -0.30 minus radius 0.015): the four corners and the

@@ -30,6 +30,10 @@
     <texture name="deck" type="2d" builtin="checker" rgb1="0.42 0.43 0.45" rgb2="0.38 0.39 0.41"
              width="64" height="64"/>
     <material name="deck" texture="deck" texrepeat="4 4"/>
+    <!-- the pad's fiducial: AprilTag tag36h11 id 0 (OpenCV's aruco DICT_APRILTAG_36h11
+         marker with a one-cell white border: 10 x 10 cells, 32 px a cell) -->
+    <texture name="apriltag" type="2d" file="apriltag_36h11_0.png"/>
+    <material name="apriltag" texture="apriltag" specular="0" shininess="0"/>
   </asset>
 
   <include file="helicopter.xml"/>
@@ -48,14 +52,17 @@
       <geom name="deck" type="box" size="2.5 2.5 0.05" pos="0 0 -0.05" material="deck"
             contype="1" conaffinity="2" friction="1.0 0.01 0.001" solref="0.004 1"
             solimp="0.95 0.99 0.001"/>
-      <geom name="pad" type="cylinder" size="0.75 0.002" pos="0 0 0.001" rgba="0.95 0.75 0.1 1"/>
-      <geom name="pad_inner" type="cylinder" size="0.6 0.0025" pos="0 0 0.0015"
+      <!-- the pad's paint, 0.5 mm a layer: yellow ring, green disc, the AprilTag on top
+           (its printed face 1.5 mm above the pad point). The tag is 0.625 m across with its
+           white border, so its black square (the size a detector is given) is 0.5 m; turned
+           half a turn so that the tag's image axes (right, down) are the deck's (x forward,
+           y starboard) -->
+      <geom name="pad" type="cylinder" size="0.75 0.00025" pos="0 0 0.00025"
+            rgba="0.95 0.75 0.1 1"/>
+      <geom name="pad_inner" type="cylinder" size="0.6 0.0005" pos="0 0 0.0005"
             rgba="0.2 0.45 0.25 1"/>
-      <geom name="pad_h_left" type="box" size="0.25 0.04 0.003" pos="0 0.17 0.002"
-            rgba="1 1 1 1"/>
-      <geom name="pad_h_right" type="box" size="0.25 0.04 0.003" pos="0 -0.17 0.002"
-            rgba="1 1 1 1"/>
-      <geom name="pad_h_bar" type="box" size="0.04 0.13 0.003" pos="0 0 0.002" rgba="1 1 1 1"/>
+      <geom name="pad_tag" type="box" size="0.3125 0.3125 0.00075" pos="0 0 0.00075"
+            quat="0 0 0 1" material="apriltag"/>
       <geom name="deck_edge_n" type="box" size="0.03 2.5 0.06" pos="2.5 0 0.0"
             rgba="0.9 0.9 0.2 1"/>
       <geom name="deck_edge_s" type="box" size="0.03 2.5 0.06" pos="-2.5 0 0.0"
