@@ -4,12 +4,12 @@ viewports of an image from a (read only) MjData and reading the pixels back."""
 from __future__ import annotations
 
 import threading
-import warnings
 from collections.abc import Callable
 
 import mujoco
 import numpy as np
 
+from heli_mj._gl import NoGLContext, open_context
 from heli_mj.errors import SinkError
 from heli_mj.io.video import gl as _gl
 from heli_mj.io.video.cameras import CameraPose
@@ -33,33 +33,13 @@ class Offscreen:
                 f"{model.vis.global_.offwidth}x{model.vis.global_.offheight} "
                 "(<visual><global offwidth offheight> in assets/scene.xml)"
             )
-        errors = []
-        self.gl = None
-        self.con = None
-        for name, cls in _gl.context_classes():
-            gl = None
-            try:
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    gl = cls(width, height)
-                    gl.make_current()
-                    con = _mjr_context(model, 4 if antialias else 0)
-            except Exception as e:  # noqa: BLE001 - try the next backend, report all
-                errors.append(f"{name}: {str(e).splitlines()[0] if str(e) else type(e).__name__}")
-                try:
-                    if gl is not None:
-                        gl.free()
-                except Exception:  # noqa: BLE001
-                    pass
-                continue
-            self.gl, self.con, self.backend = gl, con, name
-            break
-        if self.con is None:
-            raise SinkError(
-                "no OpenGL backend for offscreen rendering works ("
-                + "; ".join(e.replace("{!r}", "?") for e in errors)  # mujoco's unfilled format
-                + f"); {_gl.render_fix()}"
-            )
+        try:
+            self.backend, self.gl, self.con = open_context(
+                width, height, lambda: _mjr_context(model, 4 if antialias else 0),
+                _gl.context_classes())
+        except NoGLContext as e:
+            raise SinkError("no OpenGL backend for offscreen rendering works ("
+                            + "; ".join(e.errors) + f"); {_gl.render_fix()}") from None
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
         self.scene = mujoco.MjvScene(model, maxgeom=max_geom)
         self.option = mujoco.MjvOption()
