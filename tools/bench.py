@@ -5,6 +5,7 @@ Every ratio is measured within this one run (the machines are shared and noisy).
   python tools/bench.py                 # all sections
   python tools/bench.py --sections loop landing profile
   python tools/bench.py --sections predict   # deck predictors: update and predict costs
+  python tools/bench.py --sections vision    # tag camera: vision_model_us, vision_render_ms
 """
 
 from __future__ import annotations
@@ -495,11 +496,9 @@ def bench_sensing() -> dict:
     """EKF and camera-model costs on the synthetic flight (every sensor, 1 ms ticks, PX4
     defaults): the mean EKF step that fuses corrections (the updates plus the re-propagation
     over the readings' latency), the mean IMU-only step, the EKF's and the sensors' time per
-    simulated second, and the median camera-model sample (projection, pixel noise, IPPE pose
-    solve, covariance)."""
+    simulated second, and the median camera-model sample (`_vision_model_us`)."""
     from heli_mj.estimation.ekf import Ekf, EkfConfig
     from heli_mj.sensing.synthetic import SmoothFlight, sample_all, sensor_suite
-    from heli_mj.sensing.vision import TagCamera
     from heli_mj.world.deck import SinusoidDeck
 
     flight, deck = SmoothFlight(), SinusoidDeck(scale=0.3)
@@ -519,20 +518,68 @@ def bench_sensing() -> dict:
         t2 = time.perf_counter()
         sensing += t1 - t0
         (update if any(m.kind != "imu" for m in ms) else predict).append(t2 - t1)
-    cam = TagCamera()
-    tr = flight.truth(1.0)
-    ds = deck.state(1.0)
-    calls = []
-    for _ in range(2000):
-        t0 = time.perf_counter()
-        cam._measure(1.0, tr.position, tr.R, ds)
-        calls.append(time.perf_counter() - t0)
     sim_s = n * dt
     return {"ekf_update_us": float(np.mean(update)) * 1e6,
             "ekf_predict_us": float(np.mean(predict)) * 1e6,
             "ekf_ms_per_sim_s": (sum(update) + sum(predict)) / sim_s * 1e3,
             "sensors_ms_per_sim_s": sensing / sim_s * 1e3,
-            "vision_model_us": float(np.median(calls)) * 1e6}
+            "vision_model_us": _vision_model_us()}
+
+
+def _vision_model_us(n: int = 2000) -> float:
+    """Median camera-model sample (projection, pixel noise, IPPE pose solve refined by
+    Levenberg-Marquardt, covariance) on the synthetic flight at t = 1 s."""
+    from heli_mj.sensing.synthetic import SmoothFlight
+    from heli_mj.sensing.vision import TagCamera
+    from heli_mj.world.deck import SinusoidDeck
+
+    cam = TagCamera()
+    tr, ds = SmoothFlight().truth(1.0), SinusoidDeck(scale=0.3).state(1.0)
+    calls = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        cam._measure(1.0, tr.position, tr.R, ds)
+        calls.append(time.perf_counter() - t0)
+    return float(np.median(calls)) * 1e6
+
+
+def bench_vision(frames: int = 40) -> dict:
+    """The tag camera's two modes at one hover pose, 2 m over the pad (the deck tilted):
+    `vision_model_us`, the median `model` sample; `vision_render_ms`, the median `render`
+    sample (640 x 480 offscreen image, 4x multisampling, read back, gray, read noise, AprilTag
+    detection and pose, covariance) and its parts `vision_render_image_ms` (image to gray)
+    and `vision_render_detect_ms` (detector)."""
+    from heli_mj.model.dynamics import rotation
+    from heli_mj.sensing.vision import VisionConfig
+    from heli_mj.sensing.vision_render import RenderedTagCamera
+    from heli_mj.sim.scene import Scene
+    from heli_mj.world.deck import SinusoidDeck
+
+    cfg = VisionConfig()
+    ds = SinusoidDeck(scale=0.3).state(1.0)
+    R = rotation(np.radians([2.0, -1.5, 30.0]))
+    p = ds.position + np.array([0.05, -0.03, -2.0]) - R @ np.array(cfg.camera.position_body)
+    cam = RenderedTagCamera(cfg, Scene(), seed=0)
+    try:
+        whole, image, detect = [], [], []
+        for _ in range(frames):
+            t0 = time.perf_counter()
+            m = cam._measure(1.0, p, R, ds)
+            whole.append(time.perf_counter() - t0)
+            if m is None:
+                raise RuntimeError("bench_vision: the rendered camera lost the tag")
+            t0 = time.perf_counter()
+            gray = cam.render(p, R, ds)
+            image.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            cam.detect(gray)
+            detect.append(time.perf_counter() - t0)
+    finally:
+        cam.close()
+    return {"vision_render_ms": float(np.median(whole)) * 1e3,
+            "vision_render_image_ms": float(np.median(image)) * 1e3,
+            "vision_render_detect_ms": float(np.median(detect)) * 1e3,
+            "vision_model_us": _vision_model_us()}
 
 
 def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
@@ -590,7 +637,7 @@ def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
 SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing,
             "profile": bench_profile, "levers": bench_levers, "render": bench_render,
             "video": bench_video_landing, "campaign": bench_campaign, "ray": bench_ray_nodes,
-            "predict": bench_predict, "sensing": bench_sensing}
+            "predict": bench_predict, "sensing": bench_sensing, "vision": bench_vision}
 
 
 def main() -> int:

@@ -12,7 +12,8 @@ EKF fed by the sensors of `heli_mj.sensing`). `Onboard` is the realistic one, pl
   switches (the skid `contact` sensors' normal forces).
 - `perceive(sim, t, x_true, deck)`, at each tick's start: the sensors MuJoCo has no model of
   sample the truth the loop knows (GNSS, RTK baseline to the ship's antenna, dual-antenna
-  heading from the true pose; the tag camera through its pinhole model, `vision` "model"),
+  heading from the true pose; the tag camera through its pinhole model, `vision` "model",
+  or by rendering the scene's image of the tag and detecting it, "render"),
   every measurement that has arrived goes to `Ekf.step`, and the estimate's 12-state is what
   the pilot gets.
 
@@ -28,7 +29,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from heli_mj.errors import ConfigError
 from heli_mj.estimation.ekf import Ekf, EkfConfig, Estimate
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, RATE, VEL
@@ -96,8 +96,6 @@ class Onboard:
 
     def __init__(self, cfg: SensingConfig, scene, deck, x0: np.ndarray, t0: float = 0.0,
                  seed: int = 0, listeners=(), keep: bool = False):
-        if cfg.vision == "render":
-            raise ConfigError("--vision render is not wired into the loop yet; use model or off")
         from heli_mj.sim import frames  # MuJoCo's site frame -> FRD (the one boundary)
 
         self._to_frd = frames.body_to_frd
@@ -113,6 +111,10 @@ class Onboard:
             self.truth_sensors["gnss"] = G.Gnss(cfg.gnss, s)
         if cfg.vision == "model":
             self.truth_sensors["vision"] = TagCamera(cfg.camera, s)
+        elif cfg.vision == "render":  # the scene's own image of the tag, a real detector
+            from heli_mj.sensing.vision_render import RenderedTagCamera
+
+            self.truth_sensors["vision"] = RenderedTagCamera(cfg.camera, scene, s)
         m = scene.model
         self._scene = scene
         self._gyro = _cols(m, "imu_gyro")

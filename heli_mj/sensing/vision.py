@@ -1,7 +1,8 @@
 """A downward pinhole camera on the helicopter and an AprilTag on the pad (kind "vision"),
 `model` mode: the tag's corners are projected through the camera, perturbed by pixel noise and
-the tag's pose is solved from them with OpenCV's `solvePnPGeneric` (IPPE_SQUARE), as a
-detector's corners would be.
+the tag's pose is solved from them with OpenCV's `solvePnPGeneric` (IPPE_SQUARE) refined by
+`solvePnPRefineLM`, as a detector's corners would be (`render` mode, which renders the image
+and runs a real detector, is `heli_mj.sensing.vision_render`).
 
 Frames. Camera (OpenCV): x right, y down in the image, z along the optical axis. It looks
 along the body's +z (down) with the image's top towards the nose: camera x = body y, camera
@@ -20,7 +21,9 @@ R_measured = R_true Exp(phi) (phi in tag axes), from the corner Jacobian and the
 sigma^2 (J^T J)^-1, at the solved pose, widened by IPPE's second solution in proportion to its
 likelihood (a tag seen nearly head-on has two poses that fit its corners almost equally: the
 tilt flips about the line of sight). Defaults: 640 x 480, 90 deg horizontal field of view,
-0.5 px corner noise, 20 Hz, 60 ms latency, 0.5 m tag, 8 m range, 60 deg.
+20 Hz, 60 ms latency, 0.5 m tag, 8 m range, 60 deg; corner noise 0.064 px for a tag 100 px
+across, growing as (100 px / size)^0.25 (0.057 px at 1 m, 0.080 px at 4 m), calibrated
+against `render` mode's detector at 1, 2 and 4 m.
 """
 
 from __future__ import annotations
@@ -78,25 +81,90 @@ class TagConfig:
 
 
 @dataclass(frozen=True)
+class RenderConfig:
+    """The rendered camera of `render` mode (`heli_mj.sensing.vision_render`).
+
+    antialias_samples: multisampling of the offscreen image (0 = none): a sensor's pixel
+    integrates the light over its area rather than sampling its centre. blur_sigma_px: the
+    optics' blur, a Gaussian point spread of this standard deviation (0: none).
+    image_noise_std: white read noise added to each 8-bit gray level. quad_decimate,
+    quad_sigma, refine_edges, decode_sharpening: the AprilTag detector's own settings
+    (`pupil_apriltags.Detector`; decimation 1: corners found at full resolution).
+    max_hamming, min_decision_margin: a detection is kept only with at most this many
+    corrected bits and at least this margin (the detector's confidence in its decoding).
+    near_m, far_m: the camera's clipping planes.
+    """
+
+    antialias_samples: int = 4
+    blur_sigma_px: float = 0.0
+    image_noise_std: float = 2.0
+    quad_decimate: float = 1.0
+    quad_sigma: float = 0.0
+    refine_edges: bool = True
+    decode_sharpening: float = 0.25
+    max_hamming: int = 0
+    min_decision_margin: float = 20.0
+    near_m: float = 0.05
+    far_m: float = 200.0
+
+    def __post_init__(self) -> None:
+        if self.antialias_samples not in (0, 2, 4, 8):
+            raise ConfigError(f"RenderConfig.antialias_samples must be 0, 2, 4 or 8, got "
+                              f"{self.antialias_samples!r}")
+        if not (self.image_noise_std >= 0 and self.blur_sigma_px >= 0
+                and self.quad_decimate >= 1.0
+                and self.quad_sigma >= 0 and self.max_hamming >= 0
+                and self.min_decision_margin >= 0):
+            raise ConfigError("RenderConfig: image_noise_std, blur_sigma_px, quad_sigma, "
+                              "max_hamming and min_decision_margin must be >= 0 and "
+                              "quad_decimate >= 1, got "
+                              f"{self.image_noise_std!r}, {self.blur_sigma_px!r}, "
+                              f"{self.quad_sigma!r}, "
+                              f"{self.max_hamming!r}, {self.min_decision_margin!r}, "
+                              f"{self.quad_decimate!r}")
+        if not 0.0 < self.near_m < self.far_m:
+            raise ConfigError(f"RenderConfig: need 0 < near_m < far_m, got {self.near_m!r}, "
+                              f"{self.far_m!r}")
+
+
+@dataclass(frozen=True)
 class VisionConfig:
     rate_hz: float = 20.0
     latency_s: float = 0.06
     camera: CameraConfig = field(default_factory=CameraConfig)
     tag: TagConfig = field(default_factory=TagConfig)
-    pixel_noise_px: float = 0.5
+    # corner noise, calibrated against `render` mode (tools/vision_calibration.py): sigma =
+    # pixel_noise_px (pixel_noise_ref_px / L)^pixel_noise_size_exp, L the tag's apparent edge
+    # length (px); a smaller tag's corners come from shorter edges
+    pixel_noise_px: float = 0.064
+    pixel_noise_ref_px: float = 100.0
+    pixel_noise_size_exp: float = 0.25
     max_distance_m: float = 8.0
     max_view_angle_deg: float = 60.0
     margin_px: float = 2.0
     min_depth_m: float = 0.05
     dropout: DropoutConfig = field(default_factory=DropoutConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
 
     def __post_init__(self) -> None:
-        if self.pixel_noise_px <= 0 or self.max_distance_m <= 0:
-            raise ConfigError(f"VisionConfig: pixel_noise_px and max_distance_m must be > 0, "
-                              f"got {self.pixel_noise_px!r}, {self.max_distance_m!r}")
+        if self.pixel_noise_px <= 0 or self.max_distance_m <= 0 or self.pixel_noise_ref_px <= 0:
+            raise ConfigError(f"VisionConfig: pixel_noise_px, pixel_noise_ref_px and "
+                              f"max_distance_m must be > 0, got {self.pixel_noise_px!r}, "
+                              f"{self.pixel_noise_ref_px!r}, {self.max_distance_m!r}")
+        if not 0.0 <= self.pixel_noise_size_exp <= 2.0:
+            raise ConfigError(f"VisionConfig.pixel_noise_size_exp must be in [0, 2], got "
+                              f"{self.pixel_noise_size_exp!r}")
         if not 0.0 < self.max_view_angle_deg < 90.0:
             raise ConfigError(f"VisionConfig.max_view_angle_deg must be in (0, 90), got "
                               f"{self.max_view_angle_deg!r}")
+
+    def corner_noise_px(self, uv: np.ndarray) -> float:
+        """The corner noise (px) of a tag whose corners are at pixels uv (4, 2)."""
+        if self.pixel_noise_size_exp == 0.0:
+            return self.pixel_noise_px
+        edge = float(np.mean(np.linalg.norm(uv - np.roll(uv, 1, axis=0), axis=1)))
+        return self.pixel_noise_px * (self.pixel_noise_ref_px
+                                      / max(edge, 1.0)) ** self.pixel_noise_size_exp
 
 
 def tag_in_camera(position: np.ndarray, R: np.ndarray, deck: DeckPose, camera: CameraConfig,
@@ -164,29 +232,56 @@ class TagCamera(Sensor):
         return uv
 
     def _measure(self, t, position_ned, R, deck):
-        noise = self.rng.standard_normal((4, 2)) * self.config.pixel_noise_px
+        z = self.rng.standard_normal((4, 2))  # drawn every tick, detected or not
         R_ct, t_ct = tag_in_camera(np.asarray(position_ned, dtype=float), np.asarray(R), deck,
                                    self.config.camera, self.config.tag)
         uv = self.visible_corners(R_ct, t_ct)
         if uv is None:
             return None
-        n, rvecs, tvecs, rms = cv2.solvePnPGeneric(self._corners, uv + noise, self.K, None,
-                                                   flags=cv2.SOLVEPNP_IPPE_SQUARE)
-        if n == 0:
-            return None
-        sigma = self.config.pixel_noise_px
+        sigma = self.config.corner_noise_px(uv)
+        return solve_tag_pose(self.K, self._corners, uv + sigma * z, sigma)
+
+
+def solve_tag_pose(K: np.ndarray, corners: np.ndarray, uv: np.ndarray, sigma_px: float,
+                   pose: tuple[np.ndarray, np.ndarray] | None = None
+                   ) -> tuple[np.ndarray, np.ndarray] | None:
+    """The tag's pose from its corner pixels `uv` (4, 2) (in the order of `corners`, the tag
+    frame's corner points), as (t_ct, rotation vector of R_ct) and its covariance for white
+    corner noise sigma_px; None if OpenCV's IPPE_SQUARE finds no pose. IPPE's two solutions
+    are refined on the reprojection error (Levenberg-Marquardt) and the lower one is kept.
+    `pose` = (R_ct, t_ct): a pose solved elsewhere from the same corners (e.g. by the
+    AprilTag detector) to report instead, with the same covariance model."""
+    n, rvecs, tvecs, _ = cv2.solvePnPGeneric(corners, uv, K, None,
+                                             flags=cv2.SOLVEPNP_IPPE_SQUARE)
+    if n == 0:
+        return None
+    # IPPE's closed form is a start, not the least-squares pose: from a 4-point homography
+    # it amplifies corner noise about tenfold (0.03 px of noise: 1-3 deg of tilt error at
+    # 1-4 m); Levenberg-Marquardt on the reprojection error refines each solution, as a
+    # detector's pose estimate does; the lower error first
+    sols = []
+    for rv, tv in zip(rvecs[:n], tvecs[:n], strict=True):
+        rv, tv = cv2.solvePnPRefineLM(corners, uv, K, None, rv.copy(), tv.copy())
+        res = cv2.projectPoints(corners, rv, tv, K, None)[0].reshape(-1, 2) - uv
+        sols.append((float(np.sum(res * res)), rv.ravel(), tv.ravel()))
+    sols.sort(key=lambda x: x[0])
+    rvecs, tvecs = [x[1] for x in sols], [x[2] for x in sols]
+    sse = np.array([x[0] for x in sols]) / sigma_px ** 2
+    if pose is None:
         rvec, tvec = rvecs[0].ravel(), tvecs[0].ravel()  # the lower reprojection error
         R_best = Rotation.from_rotvec(rvec).as_matrix()
-        cov = pose_covariance(self.K, R_best, tvec, self._corners, sigma)
-        if n > 1:
-            # IPPE's second solution (the planar pose ambiguity): widen the covariance by its
-            # offset, weighted by its likelihood, w d d^T (the second moment about the chosen
-            # solution of the two-solution mixture); rms is per pixel coordinate (8 of them)
-            sse = 8.0 * np.asarray(rms, dtype=float).ravel() ** 2 / sigma ** 2
-            w = 1.0 / (1.0 + math.exp(min(0.5 * (sse[1] - sse[0]), 700.0)))
-            R_alt = Rotation.from_rotvec(rvecs[1].ravel()).as_matrix()
-            d = np.concatenate([tvecs[1].ravel() - tvec,
-                                Rotation.from_matrix(R_best.T @ R_alt,
-                                                     assume_valid=True).as_rotvec()])
-            cov = cov + w * np.outer(d, d)
-        return np.concatenate([tvec, rvec]), cov
+    else:
+        R_best, tvec = np.asarray(pose[0], dtype=float), np.asarray(pose[1], dtype=float)
+        rvec = Rotation.from_matrix(R_best).as_rotvec()
+    cov = pose_covariance(K, R_best, tvec, corners, sigma_px)
+    if n > 1:
+        # IPPE's second solution (the planar pose ambiguity): widen the covariance by its
+        # offset, weighted by its likelihood, w d d^T (the second moment about the chosen
+        # solution of the two-solution mixture)
+        w = 1.0 / (1.0 + math.exp(min(0.5 * (sse[1] - sse[0]), 700.0)))
+        R_alt = Rotation.from_rotvec(rvecs[1].ravel()).as_matrix()
+        d = np.concatenate([tvecs[1].ravel() - tvec,
+                            Rotation.from_matrix(R_best.T @ R_alt,
+                                                 assume_valid=True).as_rotvec()])
+        cov = cov + w * np.outer(d, d)
+    return np.concatenate([tvec, rvec]), cov
