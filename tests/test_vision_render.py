@@ -246,3 +246,24 @@ def test_in_the_loop_at_its_rate_with_its_latency():
         assert on.ekf.stats["vision"]["fused"] >= 10
     finally:
         cam.close()
+
+
+def test_corner_noise_of_fitted_edges():
+    """The corner errors of both modes' noise model: each edge a fitted line whose end errors
+    (perpendicular to it) have the configured deviation and correlation; rho = 0 and a square
+    image of the tag: independent corners."""
+    from heli_mj.sensing.vision import corner_noise_matrix
+
+    square = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [0.0, 100.0]])
+    np.testing.assert_allclose(corner_noise_matrix(square, 0.1, 0.0) @ corner_noise_matrix(
+        square, 0.1, 0.0).T, 0.01 * np.eye(8), atol=1e-12)
+    quad = np.array([[10.0, 5.0], [120.0, 20.0], [110.0, 140.0], [-5.0, 118.0]])
+    A = corner_noise_matrix(quad, 0.2, -0.5)
+    C = A @ A.T
+    e = quad[1] - quad[0]
+    n = np.array([-e[1], e[0]]) / np.linalg.norm(e)  # edge 0: corner 0 -> corner 1
+    g0, g1 = np.zeros(8), np.zeros(8)
+    g0[0:2], g1[2:4] = n, n
+    s0, s1 = np.sqrt(g0 @ C @ g0), np.sqrt(g1 @ C @ g1)
+    np.testing.assert_allclose([s0, s1], 0.2, rtol=1e-9)
+    assert g0 @ C @ g1 / (s0 * s1) == pytest.approx(-0.5)

@@ -8,7 +8,8 @@ deviation, yaw uniform, the deck level or tilted (`--deck-tilt-deg`, uniform in 
 pitch). At every pose both modes measure the same truth: `render` renders the camera's image
 of the scene and runs the AprilTag detector on it, `model` projects the tag's corners, adds
 its corner noise (`--pixel-noise` at a tag 100 px across, growing as (100 px / size)^
-`--size-exp`; defaults VisionConfig's) and solves the pose. Errors: the
+`--size-exp`, the two ends of each edge correlated by `--edge-correlation`; defaults
+VisionConfig's) and solves the pose. Errors: the
 position error t_meas - t_true (camera frame) and the angle error, the rotation vector of
 R_true^T R_meas (tag frame); reported as standard deviations (3-D: the square root of the
 trace of the error covariance, and per axis), with the means, for the frames both modes
@@ -90,11 +91,13 @@ def _row(h, ep, ea, wall) -> dict:
 
 def calibrate(heights=(1.0, 2.0, 4.0), frames: int = 200, pixel_noises=(None,),
               offset: float = 0.1, tilt_deg: float = 3.0, deck_tilt_deg: float = 3.0,
-              seed: int = 0, vision=None, size_exp: float | None = None) -> list[dict]:
+              seed: int = 0, vision=None, size_exp: float | None = None,
+              edge_correlations=(None,)) -> list[dict]:
     """Both modes at the same random hover poses (see the module docstring), the render
-    once, the model at each of `pixel_noises` (None: the config's): for each noise, per
-    height, the error statistics of each and their ratios model / render, on the poses both
-    detected. `vision`: the VisionConfig of both (default VisionConfig())."""
+    once, the model at each of `pixel_noises` times `edge_correlations` (None: the
+    config's): for each, per height, the error statistics of each and their ratios model /
+    render, on the poses both detected. `vision`: the VisionConfig of both (default
+    VisionConfig())."""
     from heli_mj.sensing.vision import TagCamera, VisionConfig
     from heli_mj.sensing.vision_render import RenderedTagCamera
     from heli_mj.sim.scene import Scene
@@ -112,11 +115,14 @@ def calibrate(heights=(1.0, 2.0, 4.0), frames: int = 200, pixel_noises=(None,),
     finally:
         render.close()
     results = []
-    for sigma in pixel_noises:
+    for sigma, rho in [(a, b) for a in pixel_noises for b in edge_correlations]:
         mcfg = cfg if sigma is None else replace(cfg, pixel_noise_px=float(sigma))
+        if rho is not None:
+            mcfg = replace(mcfg, edge_noise_correlation=float(rho))
         model = TagCamera(mcfg, seed=seed)
         out = {"pixel_noise_px": mcfg.pixel_noise_px,
-               "pixel_noise_size_exp": mcfg.pixel_noise_size_exp, "frames": frames,
+               "pixel_noise_size_exp": mcfg.pixel_noise_size_exp,
+               "edge_noise_correlation": mcfg.edge_noise_correlation, "frames": frames,
                "heights": []}
         for h in heights:
             rp, ra, rw = rendered[h]
@@ -149,7 +155,8 @@ def worst_ratio(out: dict) -> float:
 def table(out: dict) -> str:
     """The README table: standard deviations (3-D) of both modes and their ratios."""
     lines = [f"model corner noise {out['pixel_noise_px']:g} px at 100 px, size exponent "
-             f"{out['pixel_noise_size_exp']:g}; {out['frames']} poses a height",
+             f"{out['pixel_noise_size_exp']:g}, edge correlation "
+             f"{out['edge_noise_correlation']:g}; {out['frames']} poses a height",
              "| camera height | position std render / model (mm) | ratio | "
              "angle std render / model (deg) | ratio | detected render / model |",
              "|---|---|---|---|---|---|"]
@@ -178,6 +185,8 @@ def main() -> int:
     ap.add_argument("--size-exp", type=float, default=None,
                     help="exponent of the corner noise's growth as the tag shrinks "
                          "(default: VisionConfig's)")
+    ap.add_argument("--edge-correlation", type=float, nargs="+", default=None,
+                    help="correlation of an edge's end errors (default: VisionConfig's)")
     ap.add_argument("--offset", type=float, default=0.1,
                     help="horizontal offset radius, as a fraction of the height")
     ap.add_argument("--tilt-deg", type=float, default=3.0)
@@ -188,14 +197,15 @@ def main() -> int:
     if a.frames < 50:
         ap.error(f"--frames {a.frames}: at least 50 poses a height")
     outs = calibrate(tuple(a.heights), a.frames, tuple(a.pixel_noise or (None,)), a.offset,
-                     a.tilt_deg, a.deck_tilt_deg, a.seed, size_exp=a.size_exp)
+                     a.tilt_deg, a.deck_tilt_deg, a.seed, size_exp=a.size_exp,
+                     edge_correlations=tuple(a.edge_correlation or (None,)))
     for out in outs:
         print(table(out))
         print(f"worst ratio {worst_ratio(out):.3f}\n")
     if len(outs) > 1:
         best = min(outs, key=worst_ratio)
-        print(f"best model pixel noise {best['pixel_noise_px']:g} px "
-              f"(worst ratio {worst_ratio(best):.3f})")
+        print(f"best: corner noise {best['pixel_noise_px']:g} px, edge correlation "
+              f"{best['edge_noise_correlation']:g} (worst ratio {worst_ratio(best):.3f})")
     if a.json:
         with open(a.json, "w") as f:
             json.dump(outs, f, indent=1)

@@ -1,5 +1,5 @@
 """A downward pinhole camera on the helicopter and an AprilTag on the pad (kind "vision"),
-`model` mode: the tag's corners are projected through the camera, perturbed by pixel noise and
+`model` mode: the tag's corners are projected through the camera, perturbed by corner noise and
 the tag's pose is solved from them with OpenCV's `solvePnPGeneric` (IPPE_SQUARE) refined by
 `solvePnPRefineLM`, as a detector's corners would be (`render` mode, which renders the image
 and runs a real detector, is `heli_mj.sensing.vision_render`).
@@ -17,13 +17,16 @@ front of the camera), the tag within `max_distance_m` of the camera and seen wit
 `max_view_angle_deg` of its normal (angle between the tag's z axis and the line of sight from
 the tag to the camera). Output value (6,): the tag's pose in the camera frame, (t_ct (3, m),
 r_ct (3, rotation vector of R_ct, tag -> camera)); covariance 6 x 6 of (t error, phi) with
-R_measured = R_true Exp(phi) (phi in tag axes), from the corner Jacobian and the pixel noise,
-sigma^2 (J^T J)^-1, at the solved pose, widened by IPPE's second solution in proportion to its
-likelihood (a tag seen nearly head-on has two poses that fit its corners almost equally: the
-tilt flips about the line of sight). Defaults: 640 x 480, 90 deg horizontal field of view,
-20 Hz, 60 ms latency, 0.5 m tag, 8 m range, 60 deg; corner noise 0.064 px for a tag 100 px
-across, growing as (100 px / size)^0.25 (0.057 px at 1 m, 0.080 px at 4 m), calibrated
-against `render` mode's detector at 1, 2 and 4 m.
+R_measured = R_true Exp(phi) (phi in tag axes), from the corner Jacobian J and the corners'
+error covariance C, (J^T C^-1 J)^-1, at the solved pose, widened by IPPE's second solution in
+proportion to its likelihood (a tag seen nearly head-on has two poses that fit its corners
+almost equally: the tilt flips about the line of sight). Defaults: 640 x 480, 90 deg
+horizontal field of view, 20 Hz, 60 ms latency, 0.5 m tag, 8 m range, 60 deg. Corner
+noise: each edge of the tag is a fitted line (as a detector fits them) whose perpendicular
+errors at its two ends have standard deviation sigma and correlation -0.5, and a corner is
+where two edges cross; sigma is 0.065 px for a tag 100 px across, growing as (100 px /
+size)^0.1 (0.062 px at 1 m, 0.071 px at 4 m): calibrated against `render` mode's detector
+at 1, 2 and 4 m.
 """
 
 from __future__ import annotations
@@ -136,9 +139,12 @@ class VisionConfig:
     # corner noise, calibrated against `render` mode (tools/vision_calibration.py): sigma =
     # pixel_noise_px (pixel_noise_ref_px / L)^pixel_noise_size_exp, L the tag's apparent edge
     # length (px); a smaller tag's corners come from shorter edges
-    pixel_noise_px: float = 0.064
+    pixel_noise_px: float = 0.065
     pixel_noise_ref_px: float = 100.0
-    pixel_noise_size_exp: float = 0.25
+    pixel_noise_size_exp: float = 0.1
+    # the detector fits a line to each edge: the perpendicular errors at an edge's two ends
+    # are correlated (-0.5 for a least-squares line through evenly weighted points)
+    edge_noise_correlation: float = -0.5
     max_distance_m: float = 8.0
     max_view_angle_deg: float = 60.0
     margin_px: float = 2.0
@@ -151,12 +157,19 @@ class VisionConfig:
             raise ConfigError(f"VisionConfig: pixel_noise_px, pixel_noise_ref_px and "
                               f"max_distance_m must be > 0, got {self.pixel_noise_px!r}, "
                               f"{self.pixel_noise_ref_px!r}, {self.max_distance_m!r}")
+        if not -1.0 < self.edge_noise_correlation < 1.0:
+            raise ConfigError(f"VisionConfig.edge_noise_correlation must be in (-1, 1), got "
+                              f"{self.edge_noise_correlation!r}")
         if not 0.0 <= self.pixel_noise_size_exp <= 2.0:
             raise ConfigError(f"VisionConfig.pixel_noise_size_exp must be in [0, 2], got "
                               f"{self.pixel_noise_size_exp!r}")
         if not 0.0 < self.max_view_angle_deg < 90.0:
             raise ConfigError(f"VisionConfig.max_view_angle_deg must be in (0, 90), got "
                               f"{self.max_view_angle_deg!r}")
+
+    def corner_noise(self, uv: np.ndarray) -> np.ndarray:
+        """A of the corner errors A z (`corner_noise_matrix`) of a tag seen at pixels uv."""
+        return corner_noise_matrix(uv, self.corner_noise_px(uv), self.edge_noise_correlation)
 
     def corner_noise_px(self, uv: np.ndarray) -> float:
         """The corner noise (px) of a tag whose corners are at pixels uv (4, 2)."""
@@ -183,9 +196,11 @@ def project(K: np.ndarray, X_c: np.ndarray) -> np.ndarray:
 
 
 def pose_covariance(K: np.ndarray, R_ct: np.ndarray, t_ct: np.ndarray, corners: np.ndarray,
-                    sigma_px: float) -> np.ndarray:
+                    sigma_px: float, noise: np.ndarray | None = None) -> np.ndarray:
     """Covariance of (t, phi) solved from the corners with white pixel noise sigma_px:
-    sigma^2 (J^T J)^-1, J = d(pixels)/d(t, phi) with R = R_ct Exp(phi)."""
+    sigma^2 (J^T J)^-1, J = d(pixels)/d(t, phi) with R = R_ct Exp(phi). `noise`: instead, the
+    corner pixels' errors are A z with z white (A (8, 8), `corner_noise_matrix`):
+    (J^T (A A^T)^-1 J)^-1."""
     X = np.asarray(corners, dtype=float)
     n = len(X)
     x, y, z = (X @ R_ct.T + t_ct).T
@@ -197,7 +212,32 @@ def pose_covariance(K: np.ndarray, R_ct: np.ndarray, t_ct: np.ndarray, corners: 
     Xx[:, 0, 1], Xx[:, 0, 2], Xx[:, 1, 2] = -X[:, 2], X[:, 1], -X[:, 0]
     Xx[:, 1, 0], Xx[:, 2, 0], Xx[:, 2, 1] = X[:, 2], -X[:, 1], X[:, 0]
     J = np.concatenate([du, -(du @ R_ct) @ Xx], axis=2).reshape(2 * n, 6)
+    if noise is not None:
+        Jw = np.linalg.solve(noise, J)
+        return np.linalg.inv(Jw.T @ Jw)
     return sigma_px ** 2 * np.linalg.inv(J.T @ J)
+
+
+def corner_noise_matrix(uv: np.ndarray, sigma_px: float, rho: float) -> np.ndarray:
+    """A (8, 8): the corner pixels' errors (uv (4, 2) raveled) are A z, z 8 white normals,
+    when each of the tag's four edges is a fitted line whose perpendicular errors at its two
+    ends have standard deviation sigma_px and correlation rho (edge i runs from corner i to
+    corner i + 1; z[2 i] drives its offset, z[2 i + 1] its turn), and each corner is where
+    its two edges cross. rho = 0 with a square image of the tag: independent corners of
+    standard deviation sigma_px per coordinate."""
+    uv = np.asarray(uv, dtype=float)
+    e = np.roll(uv, -1, axis=0) - uv  # edge i: corner i -> corner i + 1
+    nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+    so, sa = sigma_px * math.sqrt(0.5 * (1.0 + rho)), sigma_px * math.sqrt(0.5 * (1.0 - rho))
+    A = np.zeros((8, 8))
+    for k in range(4):
+        i, j = (k - 1) % 4, k  # corner k: the end of edge k - 1, the start of edge k
+        N = np.stack([nrm[i], nrm[j]])  # n_i . d = (end of i), n_j . d = (start of j)
+        D = np.zeros((2, 8))
+        D[0, 2 * i], D[0, 2 * i + 1] = so, sa
+        D[1, 2 * j], D[1, 2 * j + 1] = so, -sa
+        A[2 * k:2 * k + 2] = np.linalg.solve(N, D)
+    return A
 
 
 class TagCamera(Sensor):
@@ -238,16 +278,17 @@ class TagCamera(Sensor):
         uv = self.visible_corners(R_ct, t_ct)
         if uv is None:
             return None
-        sigma = self.config.corner_noise_px(uv)
-        return solve_tag_pose(self.K, self._corners, uv + sigma * z, sigma)
+        A = self.config.corner_noise(uv)
+        return solve_tag_pose(self.K, self._corners, uv + (A @ z.ravel()).reshape(4, 2), A)
 
 
-def solve_tag_pose(K: np.ndarray, corners: np.ndarray, uv: np.ndarray, sigma_px: float,
+def solve_tag_pose(K: np.ndarray, corners: np.ndarray, uv: np.ndarray, noise: np.ndarray,
                    pose: tuple[np.ndarray, np.ndarray] | None = None
                    ) -> tuple[np.ndarray, np.ndarray] | None:
     """The tag's pose from its corner pixels `uv` (4, 2) (in the order of `corners`, the tag
-    frame's corner points), as (t_ct, rotation vector of R_ct) and its covariance for white
-    corner noise sigma_px; None if OpenCV's IPPE_SQUARE finds no pose. IPPE's two solutions
+    frame's corner points), as (t_ct, rotation vector of R_ct) and its covariance for corner
+    errors A z (`noise` = A, `corner_noise_matrix`; z white); None if OpenCV's IPPE_SQUARE
+    finds no pose. IPPE's two solutions
     are refined on the reprojection error (Levenberg-Marquardt) and the lower one is kept.
     `pose` = (R_ct, t_ct): a pose solved elsewhere from the same corners (e.g. by the
     AprilTag detector) to report instead, with the same covariance model."""
@@ -262,18 +303,19 @@ def solve_tag_pose(K: np.ndarray, corners: np.ndarray, uv: np.ndarray, sigma_px:
     sols = []
     for rv, tv in zip(rvecs[:n], tvecs[:n], strict=True):
         rv, tv = cv2.solvePnPRefineLM(corners, uv, K, None, rv.copy(), tv.copy())
-        res = cv2.projectPoints(corners, rv, tv, K, None)[0].reshape(-1, 2) - uv
-        sols.append((float(np.sum(res * res)), rv.ravel(), tv.ravel()))
+        res = cv2.projectPoints(corners, rv, tv, K, None)[0].reshape(-1) - uv.reshape(-1)
+        w = np.linalg.solve(noise, res)  # whitened residual
+        sols.append((float(w @ w), rv.ravel(), tv.ravel()))
     sols.sort(key=lambda x: x[0])
     rvecs, tvecs = [x[1] for x in sols], [x[2] for x in sols]
-    sse = np.array([x[0] for x in sols]) / sigma_px ** 2
+    sse = np.array([x[0] for x in sols])
     if pose is None:
         rvec, tvec = rvecs[0].ravel(), tvecs[0].ravel()  # the lower reprojection error
         R_best = Rotation.from_rotvec(rvec).as_matrix()
     else:
         R_best, tvec = np.asarray(pose[0], dtype=float), np.asarray(pose[1], dtype=float)
         rvec = Rotation.from_matrix(R_best).as_rotvec()
-    cov = pose_covariance(K, R_best, tvec, corners, sigma_px)
+    cov = pose_covariance(K, R_best, tvec, corners, 1.0, noise)
     if n > 1:
         # IPPE's second solution (the planar pose ambiguity): widen the covariance by its
         # offset, weighted by its likelihood, w d d^T (the second moment about the chosen

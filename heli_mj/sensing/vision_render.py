@@ -9,7 +9,7 @@ The measurement is the one `heli_mj.sensing.vision.TagCamera` (`model` mode) mak
 (t_ct, rotation vector of R_ct), the tag's pose in the OpenCV camera frame with the tag frame
 of `vision` (x along the deck's x, y to port, z up), covariance from the detected corners'
 Jacobian at that pose and the corner noise `model` mode is calibrated to
-(`VisionConfig.corner_noise_px`), widened
+(`VisionConfig.corner_noise`), widened
 by the planar pose ambiguity (`vision.solve_tag_pose`). Same clock, latency and dropouts
 (`heli_mj.sensing.base.Sensor`). The field-of-view, distance and tilt limits are not
 imposed: they are wherever the detector stops finding the tag in the image (`max_distance_m`,
@@ -285,5 +285,5 @@ class RenderedTagCamera(Sensor):
         R_ct = Rotation.from_matrix(R_ct).as_matrix()  # re-orthonormalised
         t_ct = np.asarray(det.pose_t, dtype=float).ravel()
         uv = np.asarray(det.corners, dtype=float)[list(DETECTOR_TO_TAG_CORNERS)]
-        return solve_tag_pose(self.K, self._corners, uv, self.config.corner_noise_px(uv),
+        return solve_tag_pose(self.K, self._corners, uv, self.config.corner_noise(uv),
                               pose=(R_ct, t_ct))
