@@ -267,3 +267,35 @@ def test_corner_noise_of_fitted_edges():
     s0, s1 = np.sqrt(g0 @ C @ g0), np.sqrt(g1 @ C @ g1)
     np.testing.assert_allclose([s0, s1], 0.2, rtol=1e-9)
     assert g0 @ C @ g1 / (s0 * s1) == pytest.approx(-0.5)
+
+
+def test_camera_images_in_the_mcap_log(tmp_path):
+    """A landing flown with `--vision render` logs the camera's images on /camera/down as
+    Foxglove CompressedImage (JPEG), one per image taken, stamped with its time."""
+    import base64
+    import json
+
+    import cv2
+    from mcap.reader import make_reader
+
+    from heli_mj.io.mcap.sink import McapSink
+    from heli_mj.missions.landing import fly_sim
+    from heli_mj.missions.presets import preset
+
+    path = tmp_path / "render.mcap"
+    cfg = preset("realistic", vision="render", max_time=0.4, start=(0.0, 0.0, -3.0))
+    _, _, sim = fly_sim(cfg, sinks=[McapSink(path, rate_hz=50.0)])
+    cam = sim.perception.truth_sensors["vision"]
+    cam.close()
+    with open(path, "rb") as f:
+        msgs = [(schema.name, m.log_time, json.loads(m.data))
+                for schema, ch, m in make_reader(f).iter_messages(topics=["/camera/down"])]
+    assert [n for n, _, _ in msgs] == ["foxglove.CompressedImage"] * cam.n_sampled
+    assert cam.n_sampled >= 8  # 20 Hz over 0.4 s
+    times = [t for _, t, _ in msgs]
+    # one image a 50 ms clock tick, taken at the first control tick (4 ms) at or after it
+    assert all(48e6 <= b - a <= 56e6 for a, b in zip(times, times[1:], strict=False))
+    img = cv2.imdecode(np.frombuffer(base64.b64decode(msgs[-1][2]["data"]), np.uint8),
+                       cv2.IMREAD_GRAYSCALE)
+    assert msgs[-1][2]["format"] == "jpeg" and img.shape == (480, 640)
+    assert np.abs(img.astype(float) - cam.last_image).mean() < 3.0  # the image taken

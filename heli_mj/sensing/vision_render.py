@@ -109,8 +109,9 @@ class RenderedTagCamera(Sensor):
     """Downward camera on an AprilTag, `render` mode (see the module docstring).
     `sample(t, position_ned, R, deck)` as `TagCamera`'s: R body -> NED, `deck` the deck's
     pose (`.position`, `.R`). `scene` is the flight's `heli_mj.sim.scene.Scene` (its model is
-    drawn). After each sample, `last_image` is the gray image rendered (or None) and
-    `last_detection` the detector's result used (or None)."""
+    drawn). After each sample, `last_image` is the gray image rendered (as the detector got
+    it), `last_image_t` the time it was taken and `last_detection` the detector's result used
+    (or None)."""
 
     kind = "vision"
 
@@ -153,6 +154,7 @@ class RenderedTagCamera(Sensor):
         self._gl = self._con = None
         self._open_gl()
         self.last_image: np.ndarray | None = None
+        self.last_image_t: float | None = None  # when it was taken
         self.last_detection = None
 
     # -- the scene's camera and tag, from the config (drawing only) -------------------------
@@ -277,7 +279,7 @@ class RenderedTagCamera(Sensor):
             noisy = gray + self.rng.standard_normal(gray.shape, dtype=np.float32) * np.float32(
                 rc.image_noise_std)
             gray = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
-        self.last_image = gray
+        self.last_image, self.last_image_t = gray, float(t)
         det = self.last_detection = self.detect(gray)
         if det is None:
             return None

@@ -28,6 +28,7 @@ import numpy as np
 
 from heli_mj import __version__
 from heli_mj.errors import ConfigError, SinkError
+from heli_mj.io.mcap import camera as fcam
 from heli_mj.io.mcap import schemas as fs
 from heli_mj.io.mcap.scene import (
     DECK,
@@ -192,7 +193,10 @@ class McapSink:
                 "world_frame": "MuJoCo z-up (x north, y west, z up); topics in NED/FRD",
             }
         }
-        self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta, TOPICS)
+        self._camera = fcam.rendered_camera(sim)  # its images on /camera/down
+        self._camera_t = None
+        topics = TOPICS if self._camera is None else {**TOPICS, fcam.TOPIC: fcam.COMPRESSED_IMAGE}
+        self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta, topics)
         self._cid = self._thread.channel_ids
         sc = sim.scene
         self._geom_names = [sc.model.geom(g).name for g in sc.heli_geoms]
@@ -209,6 +213,11 @@ class McapSink:
     def step(self, rec) -> None:
         t = rec.t
         self._t_last = t
+        cam = self._camera
+        if cam is not None and cam.last_image_t is not None and cam.last_image_t != self._camera_t:
+            self._camera_t = cam.last_image_t
+            t_img = self._ns(cam.last_image_t)
+            self._put(fcam.TOPIC, t_img, fcam.image_message(t_img, cam.last_image))
         if rec.events or rec.plan is not None or rec.phase != self._phase:
             t_ns = self._ns(t)
             if rec.phase != self._phase:
