@@ -6,4 +6,5 @@ and dual-antenna heading (`gnss`), the downward laser altimeter (`altimeter`), t
 weight-on-skids switches (`skids`), the downward camera on an AprilTag (`vision`) and the
 ship's data link (`ship_link`, the ship's motion reference unit) work in the thesis's frames
 (NED, body FRD). The pilot and the estimators see only these. Pure numpy/scipy (OpenCV for the
-camera's pose solve); never imports mujoco."""
+camera's pose solve), except the camera's `render` mode (`vision_render`), which renders the
+scene's image with MuJoCo and detects the tag in it."""

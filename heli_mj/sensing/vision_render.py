@@ -170,9 +170,10 @@ class RenderedTagCamera(Sensor):
         g = self._tag_geom
         half = 0.5 * tag.size_m * CELLS_TOTAL / CELLS_BLACK
         m.geom_size[g, 0:2] = half
-        top = float(m.geom_pos[g, 2] + m.geom_size[g, 2])  # the printed face over the pad
+        # its bottom at the tag's place (the pad point in scene.xml), its printed face the
+        # geom's thickness above it
         p = frames.body_to_flu(np.asarray(tag.position_deck, dtype=float))  # deck FRD -> body
-        m.geom_pos[g] = (p[0], p[1], p[2] + top - float(m.geom_size[g, 2]))
+        m.geom_pos[g] = (p[0], p[1], p[2] + float(m.geom_size[g, 2]))
         w, h = int(m.tex_width[self._tex]), int(m.tex_height[self._tex])
         nc, adr = int(m.tex_nchannel[self._tex]), int(m.tex_adr[self._tex])
         img = cv2.resize(tag_image(tag.tag_id), (w, h), interpolation=cv2.INTER_NEAREST)
