@@ -38,6 +38,7 @@ with the video renderer) and must be used in the thread that built the sensor.
 from __future__ import annotations
 
 import math
+import os
 import threading
 
 import cv2
@@ -79,18 +80,18 @@ _DETECTORS: dict[tuple, object] = {}
 
 def detector(quad_decimate: float = 1.0, quad_sigma: float = 0.0, refine_edges: bool = True,
              decode_sharpening: float = 0.25):
-    """A tag36h11 `pupil_apriltags.Detector` with these settings, one per thread and settings
-    for the process's life: pupil-apriltags frees a detector's tag families before the
-    detector itself, which crashes the process when a second detector is collected
-    (pupil-labs/apriltags#46), so none is ever freed (a tag family's decoding table is a few
-    MB)."""
+    """A tag36h11 `pupil_apriltags.Detector` with these settings, one per process, thread and
+    settings for the process's life (a forked worker makes its own): pupil-apriltags frees a
+    detector's tag families before the detector itself, which crashes the process when a
+    second detector is collected (pupil-labs/apriltags#46), so none is ever freed (a tag
+    family's decoding table is a few MB)."""
     try:
         from pupil_apriltags import Detector
     except ImportError:
         raise ConfigError("--vision render needs the AprilTag detector: pip install "
                           "pupil-apriltags (or use --vision model)") from None
-    key = (threading.get_ident(), float(quad_decimate), float(quad_sigma), bool(refine_edges),
-           float(decode_sharpening))
+    key = (os.getpid(), threading.get_ident(), float(quad_decimate), float(quad_sigma),
+           bool(refine_edges), float(decode_sharpening))
     det = _DETECTORS.get(key)
     if det is None:
 
