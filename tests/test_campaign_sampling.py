@@ -89,9 +89,11 @@ def test_config_hash_and_row_inputs_are_unchanged():
     assert fast.hash() == "26168cac0f568fdd"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
-    # (the row inputs carry the landing's sensing settings since the realistic preset)
-    assert digests == {0: "833a1bd135e4d53f", 1: "45cd5526af303c90", 2: "ed8bcfc449d2bf5c",
-                       3: "7c0443a64f6dec09", 17: "87487a9b400c5e5f"}
+    # (the row inputs carry the landing's sensing settings since the realistic preset; they
+    # changed with the tag camera model's calibration against its rendered mode: rows flown
+    # with the earlier camera model must not be resumed)
+    assert digests == {0: "c302081d797083b1", 1: "c088d052dabd66b6", 2: "ed8a4a8bfdf60c74",
+                       3: "2340fb36891eb95d", 17: "e0f2686d860b848f"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),
