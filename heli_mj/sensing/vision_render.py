@@ -9,8 +9,8 @@ The measurement is the one `heli_mj.sensing.vision.TagCamera` (`model` mode) mak
 (t_ct, rotation vector of R_ct), the tag's pose in the OpenCV camera frame with the tag frame
 of `vision` (x along the deck's x, y to port, z up), covariance from the detected corners'
 Jacobian at that pose and the corner noise `model` mode is calibrated to
-(`VisionConfig.corner_noise`), widened
-by the planar pose ambiguity (`vision.solve_tag_pose`). Same clock, latency and dropouts
+(`VisionConfig.corner_noise`), widened by the planar pose ambiguity
+(`vision.solve_tag_pose`). Same clock, latency and dropouts
 (`heli_mj.sensing.base.Sensor`). The field-of-view, distance and tilt limits are not
 imposed: they are wherever the detector stops finding the tag in the image (`max_distance_m`,
 `max_view_angle_deg` and `margin_px` of VisionConfig apply to `model` mode only).
@@ -28,8 +28,10 @@ as in the scene's data).
 Intrinsics. MuJoCo's camera projects its axis to the middle of the pixel grid, and the
 detector's corner coordinates put pixel centres at half-integers, so the rendered camera's
 intrinsics in the detector's coordinates are `CameraConfig.K` exactly (f = (w / 2) /
-tan(hfov / 2), principal point (w / 2, h / 2)). The clipping planes are the RenderConfig's,
-not the scene's (whose near plane, 0.01 of the model's extent, is 0.33 m).
+tan(hfov / 2), principal point (w / 2, h / 2); with ((w - 1) / 2, (h - 1) / 2), OpenCV's
+convention, the tag's position came out half a pixel off, 1.5 mm per metre of range). The
+clipping planes are the RenderConfig's, not the scene's (whose near plane, 0.01 of the
+model's extent, is 0.33 m).
 
 GL. The context comes from `heli_mj._gl.open_context` (EGL, then OSMesa; the choice shared
 with the video renderer) and must be used in the thread that built the sensor.
