@@ -89,7 +89,7 @@ def test_realistic_figures_and_round_trip():
     tau = RotorAero().flapping_time_constant
     assert cfg.a.lag == cfg.b.lag == tau == pytest.approx(0.1198, abs=1e-4)
     assert cfg.T_M.lag == cfg.T_T.lag == 0.0
-    assert cfg.delay == 0.015
+    assert cfg.delay == 0.016
     assert (cfg.T_M.low, cfg.T_M.high) == (0.0, 250.0)
     assert cfg.a.rate == pytest.approx(0.4 / SERVO_TRANSIT)
     assert not cfg.ideal

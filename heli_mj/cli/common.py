@@ -251,6 +251,18 @@ def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> N
                    help=f"named configuration: the thesis's assumptions, or realistic sensing "
                         f"(default {default})")
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
+    add_air_options(p)
+
+
+def add_air_options(p: argparse.ArgumentParser) -> None:
+    """The air and actuator switches (`AirConfig`, `ActuatorsConfig`), over the preset's."""
+    from heli_mj.model.actuators import ActuatorsConfig
+    from heli_mj.world.air_config import AirConfig
+
+    add_config_options(p, AirConfig, ("turbulence", "wind_over_deck", "wind_direction",
+                                      "ground_effect", "rotor_inflow"), prefix="air_",
+                       unset=True)
+    add_config_options(p, ActuatorsConfig, ("mode",), prefix="act_", unset=True)
 
 
 def landing_config(args: argparse.Namespace, **extra):
@@ -261,7 +273,8 @@ def landing_config(args: argparse.Namespace, **extra):
     kw = config_overrides(args)
     kw.update(extra)
     return preset(getattr(args, "preset", "thesis"), sensing_mode=sense.get("mode"),
-                  vision=sense.get("vision"), **kw)
+                  vision=sense.get("vision"), air_overrides=config_overrides(args, "air_"),
+                  actuators_mode=config_overrides(args, "act_").get("mode"), **kw)
 
 
 def config_overrides(args: argparse.Namespace, prefix: str = "cfg_") -> dict:

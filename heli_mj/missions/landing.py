@@ -22,6 +22,7 @@ from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRAC
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import check_hover, trim
+from heli_mj.sim.air import air_loop
 from heli_mj.sim.loop import Simulation, TickBlock, run_with_sinks
 from heli_mj.sim.scene import Scene, SceneConfig
 from heli_mj.sim.touchdown import TouchdownJudge
@@ -103,7 +104,8 @@ def fly_sim(
     watch = _WaveOffWatch(pilot)
     sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
                      sinks=sinks, observers=[judge, watch], perception=onboard,
-                     config={"landing": cfg.to_dict(), "seed": cfg.seed})
+                     config={"landing": cfg.to_dict(), "seed": cfg.seed},
+                     air=air_loop(cfg, scene, deck_mean(deck), dt))
     sim.init_state(x0)
     wall0 = time.perf_counter()
     pilot.start(x0)

@@ -9,10 +9,12 @@ from dataclasses import dataclass, field
 from heli_mj.control.cascade import CascadeConfig
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
+from heli_mj.model.actuators import ActuatorsConfig
 from heli_mj.planning.config import MPCConfig
 from heli_mj.serde import config_to_dict
 from heli_mj.settings import check_settings, setting
 from heli_mj.sim.touchdown_config import TouchdownConfig
+from heli_mj.world.air_config import AirConfig
 
 PLANNERS = ("once", "receding")
 TIMINGS = ("quiescent", "fixed")
@@ -94,6 +96,10 @@ class LandingConfig:
     judge: TouchdownConfig = field(default_factory=TouchdownConfig)
     # what the pilot knows of the state: exact (the thesis) or estimated from sensors
     sensing: SensingConfig = field(default_factory=SensingConfig)
+    # the air it flies in and the actuators between the pilot and the rotor (all off: the
+    # thesis)
+    air: AirConfig = field(default_factory=AirConfig)
+    actuators: ActuatorsConfig = field(default_factory=ActuatorsConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.start, tuple | list) or len(self.start) != 3:

@@ -15,6 +15,8 @@ import dataclasses
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import LandingConfig
+from heli_mj.model.actuators import ActuatorsConfig
+from heli_mj.world.air_config import AirConfig
 
 PRESETS = ("thesis", "realistic")
 DEFAULT_PRESET = "thesis"
@@ -22,9 +24,12 @@ DEFAULT_PRESET = "thesis"
 
 def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     """The named configuration, with `overrides` (LandingConfig fields; `sensing_mode` and
-    `vision` set the sensing switches) applied on top."""
+    `vision` set the sensing switches, `air_overrides` (AirConfig fields) the air's,
+    `actuators_mode` the actuators') applied on top."""
     if name not in PRESETS:
         raise ConfigError(f"preset {name!r} is not one of {', '.join(PRESETS)}")
+    air_overrides = overrides.pop("air_overrides", None) or {}
+    act_mode = overrides.pop("actuators_mode", None)
     mode = overrides.pop("sensing_mode", None)
     vision = overrides.pop("vision", None)
     sensing = overrides.pop("sensing", None) or SensingConfig(
@@ -33,4 +38,10 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
         sensing = dataclasses.replace(sensing, mode=mode)
     if vision is not None:
         sensing = dataclasses.replace(sensing, vision=vision)
-    return LandingConfig(sensing=sensing, **overrides)
+    air = overrides.pop("air", None) or AirConfig()
+    if air_overrides:
+        air = dataclasses.replace(air, **air_overrides)
+    actuators = overrides.pop("actuators", None) or ActuatorsConfig()
+    if act_mode is not None:
+        actuators = dataclasses.replace(actuators, mode=act_mode)
+    return LandingConfig(sensing=sensing, air=air, actuators=actuators, **overrides)

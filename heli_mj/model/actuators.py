@@ -30,6 +30,7 @@ from scipy.signal import cont2discrete
 
 from heli_mj.errors import ConfigError
 from heli_mj.model.rotor_inflow import RotorAero
+from heli_mj.settings import check_settings, setting
 
 CHANNELS = ("a", "b", "T_M", "T_T")
 
@@ -70,8 +71,9 @@ T_M_RANGE = (0.0, 250.0)  # N
 # - tail thrust: C_T / sigma = 0.15 on the X-Cell tail rotor (R 0.13 m, chord 0.029 m, two
 #   blades, 4.66 x the main rotor speed; Gavrilets et al.): about 14 N, 3.4 x hover's 4.2 N
 T_T_RANGE = (-15.0, 15.0)  # N
-# - transport delay: the issue's 10-20 ms (a 50 Hz servo frame alone averages 10 ms)
-DELAY = 0.015  # s
+# - transport delay: within the issue's 10-20 ms (a 50 Hz servo frame alone averages 10 ms);
+#   16 ms is a whole number of steps at the 1 ms physics step and the 4 ms control tick
+DELAY = 0.016  # s
 
 
 def _range_channel(lo: float, hi: float, lag: float = 0.0) -> ChannelConfig:
@@ -107,6 +109,34 @@ class ActuatorConfig:
         tau = (rotor or RotorAero()).flapping_time_constant
         tilt = _range_channel(-TILT_LIMIT, TILT_LIMIT, tau)
         return cls(tilt, tilt, _range_channel(*T_M_RANGE), _range_channel(*T_T_RANGE), delay)
+
+
+ACTUATOR_MODES = ("ideal", "realistic")
+
+
+@dataclass(frozen=True)
+class ActuatorsConfig:
+    """The actuator switch of a run: `ideal` (the thesis: inputs applied at once) or
+    `realistic` (`ActuatorConfig.realistic`: servo saturation and rate limits, the flapping
+    lag, a transport delay of `delay` s)."""
+
+    mode: str = setting("ideal", "servos and rotor between the controller and the rotor "
+                        "inputs", flag="--actuators", choices=ACTUATOR_MODES)
+    delay: float = setting(DELAY, "realistic transport delay, s (a whole number of control "
+                           "ticks)", lo=0.0, hi=0.5)
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+    @property
+    def realistic(self) -> bool:
+        return self.mode == "realistic"
+
+    def build(self, rotor: RotorAero | None = None) -> ActuatorConfig:
+        """The channel configuration of this switch."""
+        if not self.realistic:
+            return ActuatorConfig()
+        return ActuatorConfig.realistic(rotor, self.delay)
 
 
 def delay_steps(delay: float, dt: float) -> int:

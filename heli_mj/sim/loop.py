@@ -27,6 +27,7 @@ from heli_mj.errors import ConfigError, SimulationError, SinkError
 from heli_mj.model.dynamics import drag_force, rotation
 from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
 from heli_mj.model.state import EUL, POS, VEL
+from heli_mj.sim.air import AirLoop
 from heli_mj.sim.scene import Scene
 from heli_mj.world.deck import DeckMotion, DeckState
 from heli_mj.world.wind import Wind
@@ -187,6 +188,7 @@ class Simulation:
         observers: list | None = None,
         config: dict | None = None,
         perception: Perception | None = None,
+        air: AirLoop | None = None,
     ):
         if not isinstance(pilot, Pilot):
             missing = [n for n in ("phase", "command", "reference", "report")
@@ -197,6 +199,7 @@ class Simulation:
         self.deck = deck
         self.pilot = pilot
         self.wind = wind
+        self.air = air  # air and actuators between the pilot and the rotor (None: the thesis)
         self.control_every = max(1, int(control_every))
         self.sinks = list(sinks or [])
         self.observers = list(observers or [])
@@ -280,9 +283,16 @@ class Simulation:
             self.tick_x_pilot = self.perception.perceive(self, t, x, ds)
         u = self.pilot.command(t, self.tick_x_pilot, ds)
         self.u = _ZERO4 if u is None else np.asarray(u, dtype=float)
-        sc.apply_rotor(u)
+        if self.air is None:
+            sc.apply_rotor(u)
         self._take_report()
-        if self.wind is None:
+        if self.air is not None:  # actuators, rotor in moving air, ground effect, drag
+            gust = None if self.wind is None else np.asarray(self.wind.velocity(t), dtype=float)
+            u_rotor, drag = self.air.tick(t, x, u, ds, gust)
+            sc.apply_rotor(u_rotor)
+            sc.apply_external_force(drag)
+            wind = self.air.last_air_cg
+        elif self.wind is None:
             wind = _ZERO3
         else:  # drag held over the tick (eq. 2.24)
             wind = np.asarray(self.wind.velocity(t), dtype=float)
