@@ -17,9 +17,10 @@ from the air-relative velocity). A gust of the caller (`heli_mj.world.wind`, eq.
 adds to both. The ship steams north (ship axes = NED), the simulation flying relative to its
 steady cruise (the wind over deck is the relative wind).
 
-Ground effect: the hub's distance to the deck is measured with `mujoco.mj_ray` from the hub
-along minus the deck's normal against the deck geom, so it follows the moving, tilting deck; a
-hub that is not over the deck feels no ground effect.
+Ground effect: the hub's distance to the deck is measured by MuJoCo's ray test from the hub
+along minus the deck's normal against the deck geom alone (`mujoco.mju_rayGeom`, the primitive
+of `mj_ray`, so that the pad's painted markings and the hull do not count), so it follows the
+moving, tilting deck; a hub that is not over the deck feels no ground effect.
 """
 
 from __future__ import annotations
@@ -75,7 +76,6 @@ class AirLoop:
         self.actuators = Actuators(self.actuators_config.build(self.rotor), self.dt)
         self._act_started = False
         self._r_hub = self.params.p_main  # hub in body FRD (Table 2.1)
-        self._geomid = np.zeros(1, dtype=np.int32)
         # what the last tick applied (for logs and tests)
         self.last_applied: np.ndarray | None = None  # after the actuators
         self.last_rotor: np.ndarray | None = None  # what the rotor delivered
@@ -106,18 +106,18 @@ class AirLoop:
         return m_hub + k_hub * w, m_cg + k_cg * w
 
     def hub_height(self, x: np.ndarray, ds: DeckState) -> float:
-        """The hub's distance to the deck along the deck's normal (m), by `mj_ray` against
-        the deck geom; inf when the ray misses the deck."""
+        """The hub's distance to the deck along the deck's normal (m), by MuJoCo's ray test
+        against the deck geom; inf when the ray misses the deck."""
         sc = self.scene
         m, d = sc.model, sc.data
         mujoco.mj_kinematics(m, d)  # the deck's pose prescribed at this tick
+        g = sc.deck_geom
         hub = x[POS] + rotation(x[EUL]) @ self._r_hub
         pnt = frames.vec_to_mj(hub).astype(float)
         vec = -frames.vec_to_mj(ds.normal_up).astype(float)
-        dist = mujoco.mj_ray(m, d, pnt, vec, None, True, sc.heli_body, self._geomid)
-        if dist < 0 or int(self._geomid[0]) != sc.deck_geom:
-            return math.inf
-        return float(dist)
+        dist = mujoco.mju_rayGeom(d.geom_xpos[g], d.geom_xmat[g], m.geom_size[g], pnt, vec,
+                                  int(m.geom_type[g]))
+        return math.inf if dist < 0 else float(dist)
 
     # -- one tick --------------------------------------------------------------------------
     def tick(self, t: float, x: np.ndarray, u_cmd: np.ndarray | None, ds: DeckState,
