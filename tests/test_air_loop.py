@@ -156,3 +156,18 @@ def test_turbulence_and_wind_reach_the_fuselage_and_are_seeded():
     w = runs[0]
     assert w[:, 0].mean() < -5.0  # headwind: the air moves aft (south)
     assert np.std(w[:, 0]) > 0.0
+
+
+def test_presets_and_the_redesigned_cascade():
+    from heli_mj.control.cascade import REALISTIC_CASCADE, CascadeConfig
+    from heli_mj.missions.presets import REALISTIC_AIR, preset
+
+    assert preset("thesis").air.still and preset("realistic").air.still
+    assert preset("thesis").cascade == CascadeConfig()
+    full = preset("realistic_air")
+    assert full.air == REALISTIC_AIR and full.actuators.realistic
+    assert full.cascade == REALISTIC_CASCADE and full.sensing.realistic
+    # realistic actuators on any preset get the cascade designed for them
+    assert preset("thesis", actuators_mode="realistic").cascade == REALISTIC_CASCADE
+    assert preset("realistic_air", air_overrides={"turbulence": "light"}).air.turbulence \
+        == "light"

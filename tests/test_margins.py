@@ -102,3 +102,29 @@ def test_thesis_gains_figures(loop, channels):
     r = margins_report(P, actuator_lag=0.12, actuator_delay=0.015)
     assert r["with_actuators"]["stable"] is False
     assert set(r["channels"]) == {"a", "b", "T_M", "T_T"}
+
+
+def test_redesigned_cascade_tolerates_the_lagging_rotor():
+    """The lag-aware cascade (eight poles with the tip-path plane's 0.12 s lag, slower outer
+    loop): with the lag in the plant its common delay margin is >= 60 ms (Pade and the exact
+    discretised check agree), where the thesis cascade is unstable with the lag alone."""
+    from heli_mj.control.attitude import AttitudeController
+    from heli_mj.control.cascade import REALISTIC_CASCADE as C
+    from heli_mj.control.margins import with_input_lag
+
+    att = AttitudeController(P, C.attitude_poles, flap_lag=C.flap_lag)
+    np.testing.assert_allclose(np.sort(att.closed_loop_eigenvalues().real),
+                               np.sort(C.attitude_poles), rtol=1e-6)
+    r = margins_report(P, C, actuator_lag=C.flap_lag, actuator_delay=0.016)
+    w = r["with_actuators"]
+    assert w["stable"]
+    assert w["critical_delay_s"] >= 0.060
+    assert abs(w["critical_delay_discrete_s"] - w["critical_delay_s"]) <= 0.003
+    assert min(c["delay_margin_s"] for c in w["channels"].values()) >= 0.060
+    thesis = margins_report(P, actuator_lag=C.flap_lag, actuator_delay=0.016)
+    assert not thesis["with_actuators"]["stable"]
+    assert thesis["with_actuators"]["critical_delay_s"] == 0.0
+    # the lag inserted at the break is the lag inserted by closed_loop_with
+    loop = broken_loop(P, C)
+    lagged = with_input_lag(loop, C.flap_lag)
+    assert max_real(lagged.closed) < 0

@@ -248,7 +248,8 @@ def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> N
     from heli_mj.missions.presets import PRESETS
 
     p.add_argument("--preset", choices=PRESETS, default=default,
-                   help=f"named configuration: the thesis's assumptions, or realistic sensing "
+                   help=f"named configuration: the thesis's assumptions, realistic sensing, "
+                        f"or realistic sensing in realistic air through realistic actuators "
                         f"(default {default})")
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
     add_air_options(p)

@@ -31,7 +31,7 @@ def build_parser():
     import argparse
 
     from heli_mj import __version__
-    from heli_mj.cli import campaign, deck_predict, flights, land, tools
+    from heli_mj.cli import campaign, deck_predict, flights, hover, land, tools
     from heli_mj.cli.common import Parser
 
     ap = Parser(prog="heli-mj", description=__doc__,
@@ -50,6 +50,7 @@ def build_parser():
 
     flights.register(add)
     land.register(add)
+    hover.register(add)
     campaign.register(add)
     deck_predict.register(add)
     tools.register(add)

@@ -8,8 +8,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.signal import place_poles
+from scipy.signal import cont2discrete, place_poles
 
+from heli_mj.errors import ConfigError
 from heli_mj.model.dynamics import psi_inverse
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, RATE
@@ -29,6 +30,37 @@ def _equilibrium_grid(params: HeliParams) -> tuple[np.ndarray, np.ndarray]:
     return grid, np.array([attitude_equilibrium(params, tm) for tm in grid])
 
 
+def augment_flap_lag(A: np.ndarray, B: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    """The attitude model (eq. 4.10-4.13) with the tip-path plane lagging the commanded (a, b)
+    by 1 / (tau s + 1): states (Theta, omega, a_tpp, b_tpp), inputs (a, b, T_T)."""
+    A8 = np.zeros((8, 8))
+    A8[:6, :6] = A
+    A8[:6, 6:8] = B[:, 0:2]
+    A8[6:8, 6:8] = -np.eye(2) / tau
+    B8 = np.zeros((8, 3))
+    B8[:6, 2] = B[:, 2]
+    B8[6, 0] = B8[7, 1] = 1.0 / tau
+    return A8, B8
+
+
+class FlapModel:
+    """The controller's copy of the tip-path plane's lag: (a, b) -> 1 / (tau s + 1), exact
+    for commands held over each step of dt (scipy's zero-order hold)."""
+
+    def __init__(self, tau: float, dt: float):
+        Ad, Bd, _, _, _ = cont2discrete((np.array([[-1.0 / tau]]), np.array([[1.0 / tau]]),
+                                         np.eye(1), np.zeros((1, 1))), dt, method="zoh")
+        self.ad, self.bd = float(Ad[0, 0]), float(Bd[0, 0])
+        self.state: np.ndarray | None = None  # (a_tpp, b_tpp); None: at rest at the first
+
+    def reset(self) -> None:
+        self.state = None
+
+    def advance(self, ab: np.ndarray) -> None:
+        """The tip-path plane after one step with the command (a, b) held."""
+        self.state = self.ad * self.state + self.bd * np.asarray(ab, dtype=float)
+
+
 class AttitudeController:
     """u_att = u_att,0(T_M) + u_f - L S with S = (Theta - Theta_ref, omega - omega_ref).
 
@@ -37,6 +69,10 @@ class AttitudeController:
     - `feedforward=True` adds u_f of eq. 4.27 (B_att u_f = omega_dot_ref); the thesis dropped it.
     - `schedule_trim=True` takes u_att,0 at the current T_M (T_M is the scheduling variable of
       4.2.1) instead of only at m g: Q_M(T_M) changes the tail thrust needed to hold yaw.
+    - `flap_lag` > 0 (beyond the thesis, for a rotor whose tip-path plane lags the cyclic by
+      1 / (tau s + 1)): the same pole placement on the model augmented with the two lag states
+      (a_tpp, b_tpp), eight poles; the feedback then also acts on S_f = (a_tpp, b_tpp) -
+      (a, b)_0, which `FlapModel` reconstructs from the commands (the lag is known).
     """
 
     def __init__(
@@ -45,10 +81,17 @@ class AttitudeController:
         poles=THESIS_POLES,
         feedforward: bool = False,
         schedule_trim: bool = True,
+        flap_lag: float = 0.0,
     ):
         self.params = params
         self.poles = np.asarray(poles, dtype=float)
-        self.A, self.B = attitude_model(params)
+        self.flap_lag = float(flap_lag)
+        self.A_rigid, self.B_rigid = attitude_model(params)
+        self.A, self.B = (augment_flap_lag(self.A_rigid, self.B_rigid, self.flap_lag)
+                          if self.flap_lag > 0 else (self.A_rigid, self.B_rigid))
+        if len(self.poles) != self.A.shape[0]:
+            raise ConfigError(f"attitude poles {tuple(self.poles.tolist())}: need "
+                              f"{self.A.shape[0]} (flap_lag={self.flap_lag:g} s)")
         self.L = place_poles(self.A, self.B, self.poles).gain_matrix  # eq. 4.17
         self.feedforward = feedforward
         self.schedule_trim = schedule_trim
@@ -56,7 +99,7 @@ class AttitudeController:
         self.u0_mg = attitude_equilibrium(params, mg)  # eq. 4.9
         # equilibrium (a, b, T_T) on a grid of T_M, interpolated each call
         self._tm_grid, self._u0_grid = _equilibrium_grid(params)
-        self._Bw = self.B[3:6]  # rows of omega_dot (eq. 4.27)
+        self._Bw = self.B_rigid[3:6]  # rows of omega_dot (eq. 4.27)
         self._Bw_inv = np.linalg.inv(self._Bw)
 
     def closed_loop_eigenvalues(self) -> np.ndarray:
@@ -78,14 +121,20 @@ class AttitudeController:
         euler_rate_ref: np.ndarray,
         T_M: float,
         euler_acc_ref: np.ndarray | None = None,
+        flap: np.ndarray | None = None,
     ) -> np.ndarray:
+        """u_att; `flap` is the tip-path plane's (a, b) of the lag model (flap_lag > 0)."""
         euler = x[EUL]
         Pinv = psi_inverse(euler)
         omega_ref = Pinv @ euler_rate_ref  # 4.3.6: reference rates through Psi^-1
-        S = np.empty(6)
+        n = self.A.shape[0]
+        S = np.empty(n)
         S[0:3] = wrap_angle(euler - euler_ref)  # eq. 4.20
         S[3:6] = x[RATE] - omega_ref  # eq. 4.22
-        u = self.equilibrium(T_M) - self.L @ S
+        u0 = self.equilibrium(T_M)
+        if n > 6:
+            S[6:8] = np.asarray(flap) - u0[0:2]
+        u = u0 - self.L @ S
         if self.feedforward and euler_acc_ref is not None:
             u = u + self._Bw_inv @ (Pinv @ euler_acc_ref)  # eq. 4.27
         return u

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
-from heli_mj.control.attitude import THESIS_POLES, AttitudeController
+from heli_mj.control.attitude import THESIS_POLES, AttitudeController, FlapModel
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
 from heli_mj.model.dynamics import body_rates
 from heli_mj.model.params import HeliParams
@@ -30,11 +30,33 @@ class CascadeConfig:
     # Beyond the thesis: divide the collective by cos(phi) cos(theta) (relative to trim) so a
     # tilted rotor keeps its vertical force; the linear model misses this second-order loss
     tilt_compensation: bool = True
+    # Beyond the thesis: the tip-path plane's lag behind the cyclic the attitude law is designed
+    # for (s; 0: none, the thesis's six poles; > 0: eight poles, see AttitudeController)
+    flap_lag: float = 0.0
 
 
 # The thesis's cascade (4.3): no tilt compensation. The free flights of ch. 4-5 use it; the
 # landing uses the default (tilt-compensated) cascade.
 THESIS_CASCADE = CascadeConfig(tilt_compensation=False)
+
+# The cascade redesigned for realistic actuators (beyond the thesis, within its structure):
+# - the attitude law placed (scipy place_poles) on the attitude model with the tip-path plane's
+#   lag tau = 16 / (gamma Omega) = 0.12 s included: eight poles, the thesis's six (4.2.2) and
+#   the two lag states at -6, -6.5 1/s (the open lag pole is -8.3), with eq. 4.27's
+#   feedforward (the thesis dropped it; here it makes up for the lag in following Theta_ref);
+# - the translational LQR (eq. 4.37-4.39, the thesis's Q_x) with the attitude references
+#   weighted 10 x in Q_u, so the outer loop stays slower than the lagged inner loop, and the
+#   collective 20 x cheaper (Q_u 0.05), so the height loop rejects the thrust changes of the
+#   rotor in gusty air.
+# Linear loop-break figures (heli_mj.control.margins, plant with the 0.12 s lag): common
+# delay margin 67 ms (the thesis cascade: unstable with the lag at any delay).
+REALISTIC_FLAP_LAG = 16.0 / (0.8 * 167.0)  # s: Lock number 0.8, 167 rad/s (model.rotor_inflow)
+REALISTIC_CASCADE = CascadeConfig(
+    attitude_poles=THESIS_POLES + (-6.0, -6.5),
+    attitude_feedforward=True,
+    Qu=(0.05, 10.0, 10.0, 10.0),
+    flap_lag=REALISTIC_FLAP_LAG,
+)
 
 
 class Differentiator:
@@ -72,8 +94,9 @@ class CascadeController:
         c = self.config
         self.dt = float(dt)
         self.attitude = AttitudeController(
-            params, c.attitude_poles, c.attitude_feedforward, c.schedule_trim
+            params, c.attitude_poles, c.attitude_feedforward, c.schedule_trim, c.flap_lag
         )
+        self.flap = FlapModel(c.flap_lag, self.dt) if c.flap_lag > 0 else None
         self.translational = TranslationalController(params, c.Qx, c.Qu, c.integral_limit)
         self.diff = Differentiator(self.dt, c.diff_time_constant)
         self.diff2 = (
@@ -105,6 +128,8 @@ class CascadeController:
 
     def reset(self) -> None:
         self.translational.reset()
+        if self.flap is not None:
+            self.flap.reset()
         self.diff.started = False
         if self.diff2 is not None:
             self.diff2.started = False
@@ -120,7 +145,7 @@ class CascadeController:
         controller classes' own calls), written with floats and preallocated arrays for the
         control tick (no temporary arrays but the returned inputs); a test checks that both
         agree."""
-        if self.diff2 is not None or not self.config.rate_reference:
+        if self.diff2 is not None or not self.config.rate_reference or self.flap is not None:
             return self.command_reference(x, pos_ref, vel_ref, acc_ref)
         tr, df = self.translational, self.diff
         xs = x.tolist()
@@ -218,7 +243,13 @@ class CascadeController:
         if not self.config.rate_reference:
             euler_rate_ref = np.zeros(3)
         euler_acc_ref = self.diff2(euler_rate_ref) if self.diff2 is not None else None
-        u_att = self.attitude(x, euler_ref, euler_rate_ref, T_M, euler_acc_ref)
+        fm = self.flap
+        if fm is not None and fm.state is None:  # the tip-path plane at rest at equilibrium
+            fm.state = self.attitude.equilibrium(T_M)[0:2].copy()
+        u_att = self.attitude(x, euler_ref, euler_rate_ref, T_M, euler_acc_ref,
+                              None if fm is None else fm.state)
+        if fm is not None:
+            fm.advance(u_att[0:2])
         self._last = (tuple(euler_ref.tolist()), tuple(np.asarray(euler_rate_ref).tolist()),
                       T_M)
         return np.array([u_att[0], u_att[1], T_M, u_att[2]])

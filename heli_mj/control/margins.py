@@ -94,6 +94,27 @@ def broken_loop(params: HeliParams, config: CascadeConfig | None = None) -> Brok
     return BrokenLoop(A_ol, B_ol, C_ol)
 
 
+def with_input_lag(loop: BrokenLoop, tau: float, channels: Sequence[int] = (0, 1)
+                   ) -> BrokenLoop:
+    """The same loop with a first-order lag 1 / (tau s + 1) in front of the plant on
+    `channels` (the tip-path plane's): the break stays at the lag's input, so the margins
+    are those of the loop with the lagging rotor."""
+    if tau <= 0:
+        return loop
+    ch = list(channels)
+    n, m = loop.A.shape[0], len(ch)
+    A = np.zeros((n + m, n + m))
+    A[:n, :n] = loop.A
+    B = np.zeros((n + m, 4))
+    free = [i for i in range(4) if i not in ch]
+    B[:n, free] = loop.B[:, free]
+    A[:n, n:] = loop.B[:, ch]  # the plant receives the lag's output
+    A[n:, n:] = -np.eye(m) / tau
+    B[n + np.arange(m), ch] = 1.0 / tau
+    C = np.hstack([loop.C, np.zeros((4, m))])
+    return BrokenLoop(A, B, C)
+
+
 def _other_channels_closed(loop: BrokenLoop, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     others = [j for j in range(4) if j != i]
     A = loop.A + loop.B[:, others] @ loop.C[others]
@@ -377,10 +398,17 @@ def margins_report(params: HeliParams, config: CascadeConfig | None = None,
         delay = actuator_delay or 0.0
         with_act = closed_loop_with(loop, {
             i: _series(first_order_lag(lag if i < 2 else 0.0), pade(delay)) for i in range(4)})
+        lagged = with_input_lag(loop, lag)
+        stable = max_real(lagged.closed) < 0
         out["with_actuators"] = {
             "lag_s": lag, "delay_s": delay,
             "max_real_eigenvalue": max_real(with_act),
             "stable": max_real(with_act) < 0,
             "critical_delay_s": critical_delay(loop, lag=lag),
+            "critical_delay_discrete_s": (critical_delay_discrete(lagged) if stable
+                                          else 0.0),
+            "channels": ({c.channel: {"delay_margin_s": c.delay_margin,
+                                      "disk_margin": c.disk_margin}
+                          for c in channel_margins(lagged)} if stable else None),
         }
     return out

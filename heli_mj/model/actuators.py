@@ -123,7 +123,7 @@ class ActuatorsConfig:
     mode: str = setting("ideal", "servos and rotor between the controller and the rotor "
                         "inputs", flag="--actuators", choices=ACTUATOR_MODES)
     delay: float = setting(DELAY, "realistic transport delay, s (a whole number of control "
-                           "ticks)", lo=0.0, hi=0.5)
+                           "ticks)", flag="--actuator-delay", lo=0.0, hi=0.5)
 
     def __post_init__(self) -> None:
         check_settings(self)

@@ -10,12 +10,20 @@ helicopter receives and the drag on its fuselage, both held over the tick's phys
             -> rotor inputs (a, b, T_M, T_T)
 
 The air's velocity at a point p (NED) is the mean wind over deck, reshaped by the hangar's
-airwake at p relative to the landing spot (world.airwake), plus the turbulence
-(world.turbulence) scaled by the airwake's intensity factor there; it is evaluated at the main
-rotor's hub (for the rotor) and at the centre of gravity (for the fuselage's drag, eq. 2.24,
-from the air-relative velocity). A gust of the caller (`heli_mj.world.wind`, eq. 5.12-5.13)
-adds to both. The ship steams north (ship axes = NED), the simulation flying relative to its
-steady cruise (the wind over deck is the relative wind).
+airwake at p relative to the landing spot (world.airwake), plus turbulence (world.turbulence):
+the ambient Dryden field of the chosen level (MIL-F-8785C, its own W20), and the wake's own,
+a second field with W20 = the wind over deck U (sigma_u = 0.2 U at deck height: the intensity
+the ship's wind carries), scaled by (kappa - 1) where kappa is the airwake's intensity factor
+at p. (Multiplying the ambient level by kappa instead would put 7-8 m/s RMS of moderate
+turbulence at the hover point over the spot, where the wake's mean wind is 3 m/s in a 10 m/s
+wind over deck.) It is evaluated at the main rotor's hub (for the rotor) and at the centre of
+gravity (for the fuselage's drag, eq. 2.24, from the air-relative velocity).
+
+The rotor is the X-Cell-class rotor of `RotorAero` with the stabiliser bar's flap-back gain
+0.2 (Gavrilets et al.), the same flybar whose Lock number sets the flapping lag. A gust of the
+caller (`heli_mj.world.wind`, eq. 5.12-5.13) adds to the air at both points. The ship steams
+north (ship axes = NED), the simulation flying relative to its steady cruise (the wind over
+deck is the relative wind).
 
 Ground effect: the hub's distance to the deck is measured by MuJoCo's ray test from the hub
 along minus the deck's normal against the deck geom alone (`mujoco.mju_rayGeom`, the primitive
@@ -43,6 +51,7 @@ from heli_mj.world.deck import DeckState
 from heli_mj.world.turbulence import Turbulence
 
 TURBULENCE_DT = 0.01  # s, the turbulence generator's own clock (interpolated between samples)
+FLYBAR_FLAPBACK = 0.2  # flap-back gain of the X-Cell's stabiliser-bar rotor (Gavrilets et al.)
 
 
 class AirLoop:
@@ -58,7 +67,7 @@ class AirLoop:
         self.scene = scene
         self.air = air or AirConfig()
         self.actuators_config = actuators or ActuatorsConfig()
-        self.rotor = rotor or RotorAero()
+        self.rotor = rotor or RotorAero(flapback_gain=FLYBAR_FLAPBACK)
         self.params = scene.params
         self.dt = float(dt)
         self.spot = np.zeros(3) if spot_ned is None else np.asarray(spot_ned, dtype=float)
@@ -71,6 +80,12 @@ class AirLoop:
         self.turbulence = (Turbulence(a.turbulence, seed, TURBULENCE_DT, spectrum=a.spectrum,
                                       wind_heading=heading)
                            if a.turbulence != "none" else None)
+        # the wake's own turbulence (scaled by kappa - 1 where the wake raises it)
+        self.wake_turbulence = (Turbulence("moderate", seed + 7919, TURBULENCE_DT,
+                                           w20=a.wind_over_deck, spectrum=a.spectrum,
+                                           wind_heading=heading)
+                                if self.airwake is not None and a.turbulence != "none"
+                                else None)
         self.inflow = RotorInflow(self.rotor, enabled=a.rotor_inflow == "on")
         self.ground = GroundEffect(self.rotor.radius, enabled=a.ground_effect == "on")
         self.actuators = Actuators(self.actuators_config.build(self.rotor), self.dt)
@@ -103,7 +118,10 @@ class AirLoop:
         height = -float((hub - self.spot)[2])  # above the deck's mean plane
         airspeed = float(np.linalg.norm(m_hub - v_hub))
         w = self.turbulence.velocity(t, height, airspeed)
-        return m_hub + k_hub * w, m_cg + k_cg * w
+        if self.wake_turbulence is None:
+            return m_hub + w, m_cg + w
+        ww = self.wake_turbulence.velocity(t, height, airspeed)
+        return m_hub + w + (k_hub - 1.0) * ww, m_cg + w + (k_cg - 1.0) * ww
 
     def hub_height(self, x: np.ndarray, ds: DeckState) -> float:
         """The hub's distance to the deck along the deck's normal (m), by MuJoCo's ray test
