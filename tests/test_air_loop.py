@@ -143,7 +143,7 @@ def test_hub_height_follows_a_tilted_deck():
 
 
 def test_turbulence_and_wind_reach_the_fuselage_and_are_seeded():
-    air = AirConfig(turbulence="moderate", wind_over_deck=10.0)
+    air = AirConfig(turbulence="moderate", wind_over_deck=10.0, airwake="off")
     runs = []
     for _ in range(2):
         sim, loop = _sim(StepPilot(trim(P).u0, np.zeros(4), 1e9), air, ActuatorsConfig())
@@ -156,6 +156,11 @@ def test_turbulence_and_wind_reach_the_fuselage_and_are_seeded():
     w = runs[0]
     assert w[:, 0].mean() < -5.0  # headwind: the air moves aft (south)
     assert np.std(w[:, 0]) > 0.0
+    # the hangar's wake slows the mean wind over the spot
+    sim, loop = _sim(StepPilot(trim(P).u0, np.zeros(4), 1e9),
+                     AirConfig(wind_over_deck=10.0), ActuatorsConfig())
+    sim.step()
+    assert -10.0 < loop.last_air_cg[0] < -1.0
 
 
 def test_presets_and_the_redesigned_cascade():
