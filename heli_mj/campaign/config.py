@@ -110,11 +110,16 @@ class CampaignConfig:
 
     def hash(self) -> str:
         """First 16 hex digits of the SHA-256 of the sorted, compact JSON of `to_dict()`
-        (without the landing's sensing when it is the default, perfect state: the hash
-        campaigns written before sensing existed carry)."""
+        (without the landing's sensing, air and actuators when they are the defaults, perfect
+        state, still air, ideal actuators: the hash campaigns written before they existed
+        carry)."""
         d = self.to_dict()
-        if self.base.sensing == type(self.base.sensing)():
-            d["base"].pop("sensing", None)
+        for name in ("sensing", "air", "actuators"):
+            v = getattr(self.base, name)
+            if v == type(v)():
+                d["base"].pop(name, None)
+        if self.base.cascade.flap_lag == 0.0:  # the cascades of earlier versions
+            d["base"]["cascade"].pop("flap_lag", None)
         text = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

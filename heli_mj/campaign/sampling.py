@@ -77,8 +77,15 @@ def sample_row(cfg: CampaignConfig, index: int) -> dict:
                 direction=(float(cos_el * np.cos(az)), float(cos_el * np.sin(az)), float(sin_el)))
     landing = dataclasses.replace(cfg.base, dt_pf=dt_pf, start=tuple(float(x) for x in start),
                                   seed=landing_seed)
+    landing_dict = config_to_dict(landing)
+    for name in ("air", "actuators"):  # still air, ideal actuators: the rows of earlier versions
+        v = getattr(landing, name)
+        if v == type(v)():
+            landing_dict.pop(name)
+    if landing.cascade.flap_lag == 0.0:
+        landing_dict["cascade"].pop("flap_lag")
     return {
-        "landing": config_to_dict(landing),
+        "landing": landing_dict,
         "deck": deck_spec,
         "wind": {"model": "gust", "params": config_to_dict(gust)},
         "params": config_to_dict(cfg.params),
