@@ -11,7 +11,7 @@ from heli_mj.cli.common import add_config_options, config_overrides, emit, param
 def hover_config(args):
     """The HoverConfig of the flags: `--preset` gives the air and actuators, the air and
     actuator flags override them."""
-    from heli_mj.missions.hover import HoverConfig
+    from heli_mj.missions.hover_config import HoverConfig
     from heli_mj.missions.presets import preset
 
     base = preset(args.preset)
@@ -21,7 +21,8 @@ def hover_config(args):
 
 
 def cmd_hover(args) -> int:
-    from heli_mj.missions.hover import GOAL_RMS_M, hover
+    from heli_mj.missions.hover import hover
+    from heli_mj.missions.hover_config import GOAL_RMS_M
 
     cfg = hover_config(args)
     r = hover(cfg, params(args))
@@ -49,7 +50,7 @@ def cmd_hover(args) -> int:
 
 def register(add) -> None:
     """Add `hover` through `add(name, func, help) -> subparser`."""
-    from heli_mj.missions.hover import HoverConfig
+    from heli_mj.missions.hover_config import HoverConfig
     from heli_mj.missions.presets import PRESETS
     from heli_mj.model.actuators import ActuatorsConfig
     from heli_mj.world.air_config import AirConfig
