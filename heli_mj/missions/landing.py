@@ -24,6 +24,7 @@ from heli_mj.model.geometry import skid_clearance
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import check_hover, trim
+from heli_mj.sim.air import air_loop
 from heli_mj.sim.loop import Simulation, TickBlock, run_with_sinks
 from heli_mj.sim.scene import Scene, SceneConfig
 from heli_mj.sim.touchdown import TouchdownJudge
@@ -123,7 +124,8 @@ def build_landing(
     sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
                      sinks=sinks, observers=[judge] + ([watch] if watch else []),
                      perception=onboard,
-                     config={"landing": cfg.to_dict(), "seed": cfg.seed})
+                     config={"landing": cfg.to_dict(), "seed": cfg.seed},
+                     air=air_loop(cfg, scene, deck_mean(deck), dt))
     sim.init_state(x0)
     return LandingSetup(cfg, params, deck, scene, pilot, judge, onboard, watch, sim, x0)
 
