@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import os
 import sys
 
@@ -12,13 +14,20 @@ from heli_mj.cli.common import (
     add_preset_options,
     emit,
     finite,
+    given,
     int_arg,
-    landing_config,
     list_arg,
     params,
+    scenario,
 )
 from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.world.seastate import SEA_STATES
+
+# campaign's own options -> [campaign] keys of a scenario file
+_CAMPAIGN_OPTIONS = {"n": "n", "workers": "workers", "seed": "seed", "out": "out",
+                     "backend": "backend", "ray_address": "ray_address", "max_gust": "max_gust",
+                     "deck_models": "deck_models", "deck_share": "deck_share",
+                     "sea_states": "sea_states", "deck_scale": "sinusoid_scale"}
 
 
 def register(add) -> None:
@@ -30,8 +39,10 @@ def register(add) -> None:
         from heli_mj.campaign.runners import run_campaign
         from heli_mj.io.campaign_plots import plot_envelope
 
-        base = landing_config(args)
-        results = Path(args.out) / RESULTS
+        sc = scenario(args, campaign=given(args, _CAMPAIGN_OPTIONS)
+                      | ({"progress": False} if getattr(args, "no_progress", False) else {}))
+        run, cc = sc.campaign_run, sc.campaign
+        results = Path(run.out) / RESULTS
 
         def rows_kept() -> str:
             if not results.exists():
@@ -41,18 +52,21 @@ def register(add) -> None:
                     "resume")
 
         OUTPUTS.add_note(rows_kept)
+        # every other CampaignConfig field (start ranges, gust kinds, ...) as it resolved
+        ranges = {f.name: getattr(cc, f.name) for f in dataclasses.fields(cc)
+                  if f.name not in ("seed", "max_gust", "deck_models", "deck_share", "base",
+                                    "params")}
         s = run_campaign(
-            args.n, workers=args.workers, seed=args.seed, out_dir=args.out,
-            backend=args.backend, ray_address=args.ray_address, max_gust=args.max_gust,
-            deck_models=args.deck_models, deck_share=args.deck_share,
-            sea_states=args.sea_states, base=base, params=params(args),
-            progress=False if args.no_progress or args.json else None,
-            plot=plot_envelope, sinusoid_scale=tuple(args.deck_scale),
+            run.n, workers=run.workers or os.cpu_count() or 1, seed=cc.seed, out_dir=run.out,
+            backend=run.backend, ray_address=run.ray_address, max_gust=cc.max_gust,
+            deck_models=cc.deck_models, deck_share=cc.deck_share, base=cc.base,
+            params=params(args), progress=False if not run.progress or args.json else None,
+            plot=plot_envelope, **ranges,
         )
         sr, fr = s["safe"], s["success"]
         top = sorted(((v, c) for c, v in s["failures"].items() if v), reverse=True)[:4]
         human = (
-            f"campaign {s['n']} landings ({s['flown']} flown now) in {args.out}: "
+            f"campaign {s['n']} landings ({s['flown']} flown now) in {run.out}: "
             f"safe {sr['count']}/{sr['n']} = {100 * (sr['rate'] or 0):.1f} % "
             f"[{100 * sr['wilson95'][0]:.1f}, {100 * sr['wilson95'][1]:.1f}], "
             f"success {100 * (fr['rate'] or 0):.1f} % "
@@ -71,27 +85,32 @@ def register(add) -> None:
     p = add("campaign", cmd_campaign,
             "Monte-Carlo landings: random deck phase, start, deck motion and gusts "
             "(resumable; results.jsonl, summary.json, envelope.png)")
-    p.add_argument("-n", type=int_arg("-n", 1), default=100, help="landings (default 100)")
-    p.add_argument("--workers", type=int_arg("--workers", 1), default=os.cpu_count() or 1,
+    # not given: the scenario file's [campaign], else the defaults (CampaignRun, CampaignConfig)
+    unset = argparse.SUPPRESS
+    p.add_argument("-n", type=int_arg("-n", 1), default=unset, help="landings (default 100)")
+    p.add_argument("--workers", type=int_arg("--workers", 1), default=unset,
                    help="worker processes / local Ray CPUs (default: all cores)")
-    p.add_argument("--seed", type=int_arg("--seed", 0), default=0)
-    p.add_argument("--out", default="campaign", metavar="DIR",
-                   help="output directory; an existing campaign there is resumed")
-    p.add_argument("--backend", choices=BACKENDS, default="local")
-    p.add_argument("--ray-address", default=None, metavar="ADDR",
+    p.add_argument("--seed", type=int_arg("--seed", 0), default=unset,
+                   help="campaign seed (default 0)")
+    p.add_argument("--out", default=unset, metavar="DIR",
+                   help="output directory; an existing campaign there is resumed (default "
+                        "campaign)")
+    p.add_argument("--backend", choices=BACKENDS, default=unset, help="default local")
+    p.add_argument("--ray-address", default=unset, metavar="ADDR",
                    help="Ray cluster to connect to (default $RAY_ADDRESS, else a local Ray)")
-    p.add_argument("--max-gust", type=finite("--max-gust", 0.0, 50.0), default=5.0,
+    p.add_argument("--max-gust", type=finite("--max-gust", 0.0, 50.0), default=unset,
                    help="largest gust amplitude, m/s (default 5)")
     p.add_argument("--deck-models", type=list_arg("--deck-models", DECK_MODELS),
-                   default=DECK_MODELS, metavar="M[,M]", help="sinusoid,seastate (default both)")
-    p.add_argument("--deck-share", type=list_arg("--deck-share", conv=float), default=None,
+                   default=unset, metavar="M[,M]", help="sinusoid,seastate (default both)")
+    p.add_argument("--deck-share", type=list_arg("--deck-share", conv=float), default=unset,
                    metavar="W[,W]", help="share of each deck model (default equal)")
     p.add_argument("--sea-states", type=list_arg("--sea-states", tuple(SEA_STATES), int),
-                   default=(3, 4), metavar="N[,N]", help="WMO sea states drawn (default 3,4)")
+                   default=unset, metavar="N[,N]", help="WMO sea states drawn (default 3,4)")
     p.add_argument("--deck-scale", nargs=2, type=finite("--deck-scale", 0.0, 3.0),
-                   default=(0.2, 1.2), metavar=("LO", "HI"),
+                   default=unset, metavar=("LO", "HI"),
                    help="range of the eq. 6.1 amplitude multiplier (default 0.2 1.2; "
                         "1 1 = the thesis's deck)")
     add_config_options(p, LandingConfig, ("planner", "prediction_s", "timestep"))
     add_preset_options(p)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-progress", action="store_true", default=unset,
+                   help="no progress bar on stderr")

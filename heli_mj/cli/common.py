@@ -139,13 +139,16 @@ def list_arg(name: str, choices: tuple | None = None, conv: Callable = str):
 
 def size_arg(s: str) -> tuple[int, int]:
     """argparse type: a video size WxH, multiples of 16 (H.264 yuv420p)."""
+    from heli_mj.io.scenario_file import check_video_size
+
     try:
         w, h = (int(v) for v in s.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"--size must be WxH like 640x480, got {s!r}") from None
-    if w % 16 or h % 16 or not (64 <= w <= 1920 and 64 <= h <= 1088):
-        raise argparse.ArgumentTypeError(
-            f"--size {s}: width and height must be multiples of 16, 64..1920 x 64..1088")
+    try:
+        check_video_size(w, h, name="--size")
+    except ConfigError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
     return w, h
 
 
@@ -158,12 +161,17 @@ def emit(args: argparse.Namespace, result: dict, human: str) -> None:
 
 
 def params(args: argparse.Namespace, check_hover: bool = True):
-    """The helicopter parameters: --params FILE.toml, else Table 2.1. With `check_hover`, a
-    helicopter that cannot hover within the default input limits is refused here (one line,
-    saying by how much)."""
+    """The helicopter parameters: --params FILE.toml, else the scenario file's [helicopter]
+    (--config), else Table 2.1. With `check_hover`, a helicopter that cannot hover within the
+    default input limits is refused here (one line, saying by how much)."""
     from heli_mj.model.params import HeliParams
 
-    p = HeliParams.from_toml(args.params) if getattr(args, "params", None) else HeliParams()
+    if getattr(args, "params", None):
+        p = HeliParams.from_toml(args.params)
+    elif getattr(args, "config", None):
+        p = scenario(args).helicopter
+    else:
+        p = HeliParams()
     if check_hover:
         from heli_mj.control.cascade import CascadeConfig
         from heli_mj.model.trim import check_hover as check
@@ -242,26 +250,67 @@ def given_options(args: argparse.Namespace) -> list[str]:
 
 
 def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> None:
-    """`--preset` and the sensing switches `--sensing`, `--vision` (which override the
-    preset's); `landing_config(args)` builds the LandingConfig from them."""
+    """`--config FILE.toml` (a scenario file), `--preset` and the sensing switches
+    `--sensing`, `--vision` (which override the preset's); `landing_config(args)` builds the
+    LandingConfig from them."""
     from heli_mj.estimation.onboard import SensingConfig
     from heli_mj.missions.presets import PRESETS
 
-    p.add_argument("--preset", choices=PRESETS, default=default,
+    p.add_argument("--config", metavar="FILE.toml",
+                   help="scenario file: every setting of the run (`heli-mj config --defaults` "
+                        "prints them all); the options given here override it")
+    p.add_argument("--preset", choices=PRESETS, default=None,
                    help=f"named configuration: the thesis's assumptions, or realistic sensing "
-                        f"(default {default})")
+                        f"(default: the scenario file's, else {default})")
+    p.set_defaults(default_preset=default)
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
 
 
-def landing_config(args: argparse.Namespace, **extra):
-    """The LandingConfig of `--preset`, the sensing switches and the LandingConfig flags."""
-    from heli_mj.missions.presets import preset
+def scenario(args: argparse.Namespace, **tables: dict):
+    """The run's `heli_mj.io.scenario_file.Scenario`: defaults < preset < `--config` file <
+    the options given (the config flags of `add_config_options`, the sensing switches, and the
+    command's own options passed as `tables`, shaped like the file: e.g.
+    `outputs={"fps": 60.0}`). Read once per command (kept on `args`); a note on stderr names
+    the file's tables this command does not use."""
+    sc = getattr(args, "_scenario", None)
+    if sc is not None:
+        return sc
+    import sys
 
+    from heli_mj.io.scenario_file import load
+
+    landing = config_overrides(args)
     sense = {k: v for k, v in config_overrides(args, "sense_").items() if v is not None}
-    kw = config_overrides(args)
-    kw.update(extra)
-    return preset(getattr(args, "preset", "thesis"), sensing_mode=sense.get("mode"),
-                  vision=sense.get("vision"), **kw)
+    if sense:
+        landing["sensing"] = sense
+    over = {"landing": landing, "deck": config_overrides(args, "deckspec_"),
+            "gust": config_overrides(args, "gustspec_")}
+    for name, d in tables.items():
+        over[name] = {**over.get(name, {}), **d}
+    sc = load(getattr(args, "config", None), preset_name=getattr(args, "preset", None),
+              default_preset=getattr(args, "default_preset", None) or "thesis",
+              overrides={k: v for k, v in over.items() if v})
+    cmd = getattr(args, "cmd", None)
+    unused = sc.unused_tables(cmd) if cmd else []
+    if unused:
+        print(f"heli-mj: note: {cmd} does not use {', '.join(f'[{t}]' for t in unused)} of "
+              f"{sc.source}", file=sys.stderr)
+    args._scenario = sc
+    return sc
+
+
+def given(args: argparse.Namespace, mapping: dict[str, str]) -> dict:
+    """{field: value} of the command's own options that were given (`mapping`: argparse dest
+    -> scenario field; options declared with `default=argparse.SUPPRESS`)."""
+    return {field: tuple(v) if isinstance(v, list) else v
+            for dest, field in mapping.items() if (v := getattr(args, dest, None)) is not None}
+
+
+def landing_config(args: argparse.Namespace, **extra):
+    """The LandingConfig of `--config`, `--preset`, the sensing switches and the LandingConfig
+    flags (`extra`: fields set on top)."""
+    cfg = scenario(args).landing
+    return dataclasses.replace(cfg, **extra) if extra else cfg
 
 
 def config_overrides(args: argparse.Namespace, prefix: str = "cfg_") -> dict:

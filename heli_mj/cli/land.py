@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 from pathlib import Path
 
@@ -9,30 +10,39 @@ from heli_mj.cli.common import (
     OUTPUTS,
     add_config_options,
     add_preset_options,
-    config_overrides,
     emit,
     finite,
+    given,
     given_options,
     int_arg,
-    landing_config,
     params,
     progress_bar,
+    scenario,
     size_arg,
 )
 from heli_mj.errors import ConfigError, SinkError
 from heli_mj.files import atomic_output, locked_folders, writable_dir
 
+# land's own options -> [outputs] keys of a scenario file (the --no-* switches below)
+_OUTPUT_OPTIONS = {"out": "folder", "video": "video_file", "mcap": "mcap_file",
+                   "plot": "plot_file", "fps": "fps", "size": "size", "view": "view",
+                   "shadows": "shadows", "log_rate": "log_rate_hz"}
 
-def _landing_config(args):
-    return landing_config(args)
+
+def _outputs_given(args) -> dict:
+    d = given(args, _OUTPUT_OPTIONS)
+    for opt in ("video", "mcap", "plot"):
+        if getattr(args, f"no_{opt}", False):
+            d[opt] = False
+    return d
 
 
 def cmd_land(args) -> int:
-    from heli_mj.missions.scenario import DeckSpec, GustSpec
-
     deck = wind = None
+    o = scenario(args, outputs=_outputs_given(args)).outputs
     if args.replay:  # the row's own config, deck, gust and helicopter parameters
-        ignored = given_options(args) + (["--params"] if args.params else [])
+        ignored = given_options(args) + (["--params"] if args.params else []) + (
+            ["--config"] if args.config else [])
         if ignored:
             raise ConfigError(f"--replay flies the row's own config, deck, gust and helicopter "
                               f"parameters; {', '.join(ignored)} would be ignored: drop "
@@ -43,18 +53,19 @@ def cmd_land(args) -> int:
         inp = load_input(args.replay)
         cfg, deck, wind, heli = inp.cfg, inp.deck, inp.wind, inp.params
     else:
-        cfg = _landing_config(args)
-        deck = DeckSpec(**config_overrides(args, "deckspec_")).build(cfg.dt_pf)
-        wind = GustSpec(**config_overrides(args, "gustspec_")).build()
+        sc = scenario(args)
+        cfg = sc.landing
+        deck = sc.deck.build(cfg.dt_pf)
+        wind = sc.gust.build()
         heli = params(args)  # a helicopter that cannot hover: refused before any file
-    out = writable_dir(Path(args.out))
+    out = writable_dir(Path(o.folder))
     paths = {}
     for opt, suffix, default in (("video", ".mp4", "landing.mp4"),
                                  ("mcap", ".mcap", "landing.mcap"),
                                  ("plot", ".png", "landing.png")):
-        if getattr(args, f"no_{opt}"):
+        if not getattr(o, opt):
             continue
-        path = getattr(args, opt)
+        path = getattr(o, f"{opt}_file")
         if path is not None:
             if not path.endswith(suffix):
                 raise ConfigError(f"--{opt} {path}: the file name must end in {suffix}")
@@ -70,10 +81,10 @@ def cmd_land(args) -> int:
             raise ConfigError(f"{why}; or pass --no-video")
     # one run per output folder at a time: a second one into the same folder is refused
     with locked_folders([out / "landing", *paths.values()]):
-        return _fly_and_report(args, cfg, heli, deck, wind, paths)
+        return _fly_and_report(args, cfg, heli, deck, wind, paths, o)
 
 
-def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
+def _fly_and_report(args, cfg, heli, deck, wind, paths, o) -> int:
     from heli_mj.io.verdict import verdict_line
     from heli_mj.missions.landing import fly, plan_for_plot
 
@@ -82,13 +93,13 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
     if "video" in paths:
         from heli_mj.io.video.sink import VideoSink
 
-        sinks.append(VideoSink(paths["video"], fps=args.fps, size=args.size, view=args.view,
-                               shadows=args.shadows))
+        sinks.append(VideoSink(paths["video"], fps=o.fps, size=tuple(o.size), view=o.view,
+                               shadows=o.shadows))
         OUTPUTS.add(paths["video"], sinks[-1])
     if "mcap" in paths:
         from heli_mj.io.mcap.sink import McapSink
 
-        sinks.append(McapSink(paths["mcap"], rate_hz=args.log_rate))
+        sinks.append(McapSink(paths["mcap"], rate_hz=o.log_rate_hz))
         OUTPUTS.add(paths["mcap"], sinks[-1])
     if "plot" in paths:
         from heli_mj.io.trace import TraceSink
@@ -121,8 +132,9 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
 def cmd_sweep(args) -> int:
     from heli_mj.missions.sweep import sweep
 
-    base = landing_config(args)
-    r = sweep(base, workers=args.workers, progress=progress_bar("sweep"))
+    sc = scenario(args, sweep=given(args, {"workers": "workers"}))
+    workers = sc.sweep.workers or min(2, os.cpu_count() or 1)
+    r = sweep(sc.landing, workers=workers, progress=progress_bar("sweep"))
     w, tw = r["worst"], r["thesis_worst"]
     lines = ["dt_pf  verdict   v_norm  v_par   s_e(cm) alpha_e  | thesis v_norm v_par s_e alpha"]
     for row in r["rows"]:
@@ -149,6 +161,7 @@ def cmd_sweep(args) -> int:
 
 def register(add) -> None:
     """Add `land` and `sweep` through `add(name, func, help) -> subparser`."""
+    from heli_mj.io.scenario_file import VIEWS
     from heli_mj.missions.landing_config import LandingConfig
     from heli_mj.missions.scenario import DeckSpec, GustSpec
 
@@ -160,24 +173,30 @@ def register(add) -> None:
     add_config_options(p, DeckSpec, ("model", "scale", "sea_state", "heading_deg", "seed"),
                        prefix="deckspec_")
     add_config_options(p, GustSpec, ("kind", "amplitude", "t0"), prefix="gustspec_")
-    p.add_argument("--out", default=".", help="folder for landing.mp4/.mcap/.png")
-    p.add_argument("--video", metavar="PATH.mp4", help="video file (default OUT/landing.mp4)")
-    p.add_argument("--mcap", metavar="PATH.mcap", help="log file (default OUT/landing.mcap)")
-    p.add_argument("--plot", metavar="PATH.png", help="plot file (default OUT/landing.png)")
-    p.add_argument("--fps", type=finite("--fps", 0.0, 120.0, open_lo=True), default=30.0)
-    p.add_argument("--size", type=size_arg, default=(640, 480),
-                   help="video WxH (default 640x480)")
-    p.add_argument("--view", choices=["chase", "wide", "both"], default="chase")
-    p.add_argument("--shadows", action="store_true",
+    # not given: the scenario file's [outputs], else OutputSpec's defaults
+    unset = argparse.SUPPRESS
+    p.add_argument("--out", default=unset, help="folder for landing.mp4/.mcap/.png (default .)")
+    p.add_argument("--video", metavar="PATH.mp4", default=unset,
+                   help="video file (default OUT/landing.mp4)")
+    p.add_argument("--mcap", metavar="PATH.mcap", default=unset,
+                   help="log file (default OUT/landing.mcap)")
+    p.add_argument("--plot", metavar="PATH.png", default=unset,
+                   help="plot file (default OUT/landing.png)")
+    p.add_argument("--fps", type=finite("--fps", 0.0, 120.0, open_lo=True), default=unset,
+                   help="video frames per second (default 30)")
+    p.add_argument("--size", type=size_arg, default=unset, help="video WxH (default 640x480)")
+    p.add_argument("--view", choices=VIEWS, default=unset,
+                   help="camera view (default chase)")
+    p.add_argument("--shadows", action="store_true", default=unset,
                    help="render shadows (2-3x slower: slower than real time at 640x480)")
     p.add_argument("--log-rate", type=finite("--log-rate", 0.0, 1000.0, open_lo=True),
-                   default=100.0, help="MCAP message rate (Hz)")
-    p.add_argument("--no-video", action="store_true")
-    p.add_argument("--no-mcap", action="store_true")
-    p.add_argument("--no-plot", action="store_true")
+                   default=unset, help="MCAP message rate (Hz, default 100)")
+    p.add_argument("--no-video", action="store_true", default=unset)
+    p.add_argument("--no-mcap", action="store_true", default=unset)
+    p.add_argument("--no-plot", action="store_true", default=unset)
     p.add_argument("--replay", metavar="FILE:ROW", help="re-fly a campaign row exactly")
     p = add("sweep", cmd_sweep, "the 14 landings of Table 7.1")
     add_config_options(p, LandingConfig, ("planner", "timing"))
     add_preset_options(p)
-    p.add_argument("--workers", type=int_arg("--workers", 1),
-                   default=min(2, os.cpu_count() or 1))
+    p.add_argument("--workers", type=int_arg("--workers", 1), default=argparse.SUPPRESS,
+                   help="worker processes (default 2, or 1 on one core)")

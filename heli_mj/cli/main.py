@@ -31,7 +31,7 @@ def build_parser():
     import argparse
 
     from heli_mj import __version__
-    from heli_mj.cli import campaign, deck_predict, flights, land, tools
+    from heli_mj.cli import campaign, config, deck_predict, flights, land, tools
     from heli_mj.cli.common import Parser
 
     ap = Parser(prog="heli-mj", description=__doc__,
@@ -52,6 +52,7 @@ def build_parser():
     land.register(add)
     campaign.register(add)
     deck_predict.register(add)
+    config.register(add)
     tools.register(add)
     return ap
 

@@ -1,0 +1,41 @@
+"""`heli-mj config`: print the complete, commented scenario file of the defaults (`--defaults`,
+of a preset with `--preset`), or check a scenario file and print what it resolves to."""
+
+from __future__ import annotations
+
+
+def cmd_config(args) -> int:
+    from heli_mj.cli.common import emit
+    from heli_mj.errors import ConfigError
+    from heli_mj.io.scenario_file import dump, load
+    from heli_mj.serde import config_to_dict
+
+    if args.defaults == bool(args.file):
+        raise ConfigError("heli-mj config needs --defaults or a scenario FILE (not both)")
+    sc = load(args.file, preset_name=args.preset)
+    if args.json:
+        d = {k: config_to_dict(v) if not isinstance(v, str) else v
+             for k, v in vars(sc).items() if k not in ("source", "file_tables", "campaign")}
+        d["campaign"] = {k: v for k, v in config_to_dict(sc.campaign).items()
+                         if k not in ("base", "params")}
+        d["source"] = sc.source
+        emit(args, d, "")
+    else:
+        print(dump(sc), end="")
+    return 0
+
+
+def register(add) -> None:
+    """Add `heli-mj config` through `add(name, func, help, ...) -> subparser`."""
+    from heli_mj.missions.presets import PRESETS
+
+    p = add("config", cmd_config,
+            "print every setting as a commented scenario file (--defaults), or check a "
+            "scenario file and print what it resolves to",
+            needs_mujoco=False, heli_params=False)
+    p.add_argument("file", nargs="?", metavar="FILE.toml",
+                   help="scenario file to check and resolve (preset, file)")
+    p.add_argument("--defaults", action="store_true",
+                   help="the defaults (of --preset), every key with its help and allowed values")
+    p.add_argument("--preset", choices=PRESETS, default=None,
+                   help="start from this preset (default: the file's, else thesis)")
