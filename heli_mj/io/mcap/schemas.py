@@ -1,7 +1,12 @@
 """Foxglove's JSON schemas (foxglove.FrameTransform, foxglove.SceneUpdate, foxglove.Log), written
 out as dicts after the published schemas (github.com/foxglove/foxglove-sdk, schemas/jsonschema),
 and heli_mj's own topic schemas. Foxglove picks panels by schema name; the JSON schema text
-feeds message-path completion in plots."""
+feeds message-path completion in plots.
+
+Every topic's schema says in its description which frame its vectors are in and in which
+units, and every numeric field its unit: the 3D topics (`TF`, `SCENE`) are in MuJoCo's z-up
+world, the numeric topics in the thesis's NED world and FRD body frame (SI units, angles in
+rad unless a name ends in _deg)."""
 
 from __future__ import annotations
 
@@ -102,7 +107,33 @@ LOG = _obj("foxglove.Log", {
     "name": STR, "file": STR, "line": {"type": "integer", "minimum": 0},
 }, desc="A log message")
 
+Z_UP = ("frame `world`: MuJoCo's z-up world (x north, y west, z up: the thesis's NED with y "
+        "and z negated); `helicopter`, `deck`: the free bodies' frames (x forward, y left, "
+        "z up)")
+
+
+def _described(schema: dict, desc: str) -> dict:
+    """A copy of a Foxglove schema (same title, so the same panels) with a topic's own
+    description."""
+    return {**schema, "description": desc}
+
+
+# the Foxglove schemas as the topics use them, with frames and units
+TF = _described(FRAME_TRANSFORM, (
+    f"Poses of the helicopter and the deck: world -> helicopter, world -> deck. {Z_UP}. "
+    "translation in m, rotation a unit quaternion (x, y, z, w). Two messages per log tick."))
+SCENE = _described(SCENE_UPDATE, (
+    f"3D scene: the sea (frame world), the deck and its pad (frame deck), the helicopter "
+    f"(frame helicopter), the flown path and the planned trajectory (line strips in world). "
+    f"{Z_UP}. Positions and sizes in m, quaternions (x, y, z, w), line thickness in pixels. "
+    "Republished at 1 Hz (the path) and with every new plan."))
+LOG_TOPIC = _described(LOG, (
+    "The run's events (start, phase changes, touchdown, bounces, wave-off, end) as text; "
+    "timestamp = simulated time."))
+
 # -- heli_mj topics (thesis frames: NED world, FRD body, Euler ZYX; SI units, angles in rad) --
+NED = ("NED world frame (north, east, down; MuJoCo's z-up world with y and z negated), FRD "
+       "body frame (forward, right, down), Euler ZYX angles")
 
 
 def _num(desc: str) -> dict:
@@ -126,22 +157,27 @@ STATE = _obj("heli_mj.State", {
     "euler": EULER, "omega": RATES,
     "height_above_deck": _num("lowest skid point above the deck plane, along its normal (m)"),
     "wind": _ned("wind velocity, NED", "m/s"),
-    "phase": STR,
-}, desc="The thesis's 12-state x = (s, v, Theta, omega) and the deck-relative height")
+    "phase": {"type": "string", "description": "the pilot's phase (approach, hover, "
+              "touchdown, settle, ...)"},
+}, desc=f"The true 12-state x = (s, v, Theta, omega) of the thesis and the height above the "
+        f"deck. {NED}; s in m, v in m/s, angles in rad, body rates in rad/s. At the log rate.")
 REFERENCE = _obj("heli_mj.Reference", {
     "t": _num("simulated time (s)"),
     "s": _ned("reference position, NED", "m"),
     "v": _ned("reference velocity, NED", "m/s"),
     "a": _ned("reference acceleration, NED", "m/s^2"),
     "euler": EULER, "omega": RATES,
-}, required=False, desc="What the translational loop is asked to follow")
+}, required=False, desc=f"What the translational loop is asked to follow (the plan "
+                        f"reconstructed). {NED}; m, m/s, m/s^2, rad, rad/s. At the log rate "
+                        f"while a reference exists.")
 CONTROL = _obj("heli_mj.Control", {
     "t": _num("simulated time (s)"),
     "a": _num("longitudinal flapping angle (rad)"),
     "b": _num("lateral flapping angle (rad)"),
     "T_M": _num("main-rotor thrust (N)"),
     "T_T": _num("tail-rotor thrust (N)"),
-}, desc="Rotor inputs u = (a, b, T_M, T_T); zeros with the rotors off")
+}, desc="Rotor inputs u = (a, b, T_M, T_T) of the thesis (flapping angles in rad, "
+        "thrusts in N); zeros with the rotors off. At the log rate.")
 DECK = _obj("heli_mj.Deck", {
     "t": _num("simulated time (s)"),
     "s": _ned("landing-pad position s_pf, NED", "m"),
@@ -149,13 +185,99 @@ DECK = _obj("heli_mj.Deck", {
     "v": _ned("landing-pad velocity, NED", "m/s"),
     "euler_rate": EULER_RATE,
     "normal_up": _ned("deck normal pointing up, NED", "-"),
-}, desc="Deck motion (thesis eq. 6.1)")
+}, desc=f"The deck's motion (thesis eq. 6.1 or a sea-state ship): the landing pad s_pf. "
+        f"{NED}; m, m/s, rad, rad/s; normal_up a unit vector. At the log rate.")
 CONTACTS = _obj("heli_mj.Contacts", {
     "t": _num("simulated time (s)"),
     "force": {"type": "object", "additionalProperties": NUM,
               "description": "contact normal force per helicopter geom (N)"},
     "total": _num("sum of the normal forces (N)"),
-    "in_contact": BOOL,
-}, desc="Helicopter-deck contact normal forces")
-TOUCHDOWN = {"type": "object", "title": "heli_mj.Touchdown",
-             "description": "The run's result (touchdown verdict and metrics), as returned"}
+    "in_contact": {"type": "boolean", "description": "any helicopter geom touches the deck"},
+}, desc="Helicopter-deck contact normal forces (N, along the contact normals). At the log rate.")
+
+
+def _opt(kind: str | dict, desc: str) -> dict:
+    """A field that is null where it has no value (no touchdown, no settling)."""
+    if isinstance(kind, dict):
+        return {"anyOf": [kind, {"type": "null"}], "description": desc}
+    return {"type": [kind, "null"], "description": desc}
+
+
+def _typed(kind: str, desc: str) -> dict:
+    return {"type": kind, "description": desc}
+
+
+_TD_JUDGE = {  # the touchdown judge's verdict (sec. 6.1, 7.1); null without a touchdown
+    "touched_down": _typed("boolean", "a skid reached the deck"),
+    "t_touchdown": _opt("number", "simulated time of the touchdown (s)"),
+    "t_first_contact": _opt("number", "simulated time of the first helicopter-deck contact "
+                                      "(s)"),
+    "first_contact_geom": _opt("string", "the helicopter geom that touched first"),
+    "v_norm": _opt("number", "speed into the deck at touchdown, along the deck normal N_pf, of "
+                             "the first skid point relative to the deck (m/s; sec. 6.1 limit "
+                             "0.47)"),
+    "v_par": _opt("number", "speed along the deck at touchdown, same point (m/s; limit 0.4)"),
+    "v_norm_cg": _opt("number", "v_norm of the centre of gravity (m/s)"),
+    "v_par_cg": _opt("number", "v_par of the centre of gravity (m/s)"),
+    "s_e": _opt("number", "touchdown position error: the CG projected along N_pf onto the "
+                          "deck, its distance from the pad, in METRES (limit 0.2 m; the "
+                          "command line prints it in cm)"),
+    "alpha_e_deg": _opt("number", "angle between the body's up axis and N_pf at touchdown "
+                                  "(deg; limit 10)"),
+    "contact_point": _opt({"type": "array", "items": NUM, "minItems": 3, "maxItems": 3},
+                          "first skid contact point, NED world (m)"),
+    "bounces": _typed("integer", "times all contact was lost for more than the judge's "
+                                 "bounce_min_airtime"),
+    "tail_strike": _typed("boolean", "the tail touched the deck"),
+    "tipped_over": _typed("boolean", "tilted so far that the line from the CG along the deck "
+                                     "normal left the skid footprint"),
+    "max_tilt_deg": _opt("number", "largest angle off the deck normal after first contact "
+                                   "(deg)"),
+    "slide": _typed("boolean", "the skids slid more than the judge's slide_threshold"),
+    "slide_distance": _opt("number", "largest skid footprint travel along the deck after "
+                                     "touchdown (m)"),
+    "crash": _typed("boolean", "something other than a skid touched first, or the deck "
+                               "plane was crossed"),
+    "crossed": _typed("boolean", "the helicopter went below the deck plane before any contact "
+                                 "(sec. 6.1: never cross the platform)"),
+    "max_normal_force": _typed("number", "largest total contact normal force (N)"),
+    "settled": _typed("boolean", "resting on the skids at the end of the settle watch"),
+    "settled_normal_force": _opt("number", "mean total normal force over the settle window "
+                                           "(N)"),
+    "settled_force_ratio": _opt("number", "settled_normal_force / (m g) (-)"),
+    "success": _typed("boolean", "touched down within the four sec. 6.1 limits, no crash"),
+    "safe": _typed("boolean", "success, and no bounce, tail strike, tip-over or slide"),
+}
+_TD_LANDING = {  # what a landing adds (heli_mj.missions.landing)
+    "waved_off": _typed("boolean", "the pilot aborted the landing"),
+    "wave_off_reason": _typed("string", "why (empty if not waved off)"),
+    "planner": _typed("string", "MPC mode: once or receding"),
+    "qp_solves": _typed("integer", "MPC problems solved"),
+    "qp_failures": _typed("integer", "MPC problems that failed"),
+    "dt_pf": _typed("number", "deck phase of eq. 6.1 (s)"),
+    "start": {"type": "array", "items": NUM, "description": "start, NED relative to the deck's "
+                                                            "mean position (m)"},
+    "t_m": _opt("number", "planned touchdown time (s)"),
+    "t_end": _typed("number", "simulated time at the end of the run (s)"),
+    "stop_reason": _typed("string", "why the run ended (settled, duration reached, ...)"),
+    "estimation": _typed("object", "realistic sensing: RMS estimation errors over the 2 s "
+                                   "before touchdown: rel_pos_rms_m (m), rel_vel_rms_m_s "
+                                   "(m/s), att_rms_deg (deg)"),
+    "hover_held": _typed("boolean", "after a wave-off: the hover was held"),
+    "hold_error_m": _typed("number", "after a wave-off: largest distance from the hold point "
+                                     "(m)"),
+    "hold_max_tilt_deg": _typed("number", "after a wave-off: largest tilt (deg)"),
+    "hold_point": _opt({"type": "array", "items": NUM}, "after a wave-off: the hold point, NED "
+                                                        "(m)"),
+}
+TOUCHDOWN = {
+    "type": "object", "title": "heli_mj.Touchdown",
+    "description": "The run's result, once at its end: the touchdown judge's verdict and the "
+                   "sec. 7.1 figures (truth, not the pilot's estimate), and what the landing "
+                   "adds; the same as the JSON result without its wall-clock figures. Vectors "
+                   "NED (m, m/s), times simulated (s), angles in deg (_deg), forces in N, s_e "
+                   "in m. Other keys (e.g. added by newer versions) may follow.",
+    "properties": {**_TD_JUDGE, **_TD_LANDING},
+    "required": list(_TD_JUDGE),
+    "additionalProperties": True,
+}

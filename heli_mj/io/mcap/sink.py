@@ -44,15 +44,15 @@ from heli_mj.serde import dumps
 from heli_mj.sim import frames
 
 TOPICS = {
-    "/tf": fs.FRAME_TRANSFORM,
-    "/scene": fs.SCENE_UPDATE,
+    "/tf": fs.TF,
+    "/scene": fs.SCENE,
     "/state": fs.STATE,
     "/reference": fs.REFERENCE,
     "/control": fs.CONTROL,
     "/deck": fs.DECK,
     "/contacts": fs.CONTACTS,
     "/touchdown": fs.TOUCHDOWN,
-    "/log": fs.LOG,
+    "/log": fs.LOG_TOPIC,
 }
 LOG_INFO, LOG_WARNING = 2, 3
 FLUSH_NS = 1_000_000_000  # a chunk per second of log time at least (SIGKILL loses <= 1 s)
