@@ -100,6 +100,17 @@ def test_config_defaults_command_prints_the_complete_file(tmp_path):
     assert sf.load(_write(tmp_path, r.stdout)) == sf.load(EXAMPLES / "realistic_ss4.toml")
 
 
+def test_config_json_is_shaped_like_the_file():
+    r = _cli("config", EXAMPLES / "gusty_campaign.toml", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d.pop("source").endswith("gusty_campaign.toml")
+    name = d.pop("preset")
+    # fed back as overrides (None resets an optional value), it is the same scenario
+    assert sf.load(preset_name=name, overrides=d) == sf.load(EXAMPLES / "gusty_campaign.toml")
+    assert d["campaign"]["n"] == 40 and d["campaign"]["max_gust"] == 8.0
+
+
 def test_a_field_a_config_gains_is_a_key_with_no_edit(tmp_path, monkeypatch):
     # as another nested config (air, deck prediction, actuators) added to LandingConfig
     @dataclasses.dataclass(frozen=True)

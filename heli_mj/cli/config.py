@@ -14,10 +14,12 @@ def cmd_config(args) -> int:
         raise ConfigError("heli-mj config needs --defaults or a scenario FILE (not both)")
     sc = load(args.file, preset_name=args.preset)
     if args.json:
-        d = {k: config_to_dict(v) if not isinstance(v, str) else v
-             for k, v in vars(sc).items() if k not in ("source", "file_tables", "campaign")}
-        d["campaign"] = {k: v for k, v in config_to_dict(sc.campaign).items()
-                         if k not in ("base", "params")}
+        # shaped like the file: [campaign] holds how a campaign runs and what it flies
+        d = {k: config_to_dict(v) if not isinstance(v, str) else v for k, v in vars(sc).items()
+             if k not in ("source", "file_tables", "campaign", "campaign_run")}
+        d["campaign"] = {**config_to_dict(sc.campaign_run),
+                         **{k: v for k, v in config_to_dict(sc.campaign).items()
+                            if k not in ("base", "params")}}
         d["source"] = sc.source
         emit(args, d, "")
     else:

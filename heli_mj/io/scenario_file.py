@@ -369,6 +369,10 @@ def _convert(v: Any, f: dataclasses.Field, default: Any, where: _Where) -> Any:
     if isinstance(v, datetime.date | datetime.time):
         raise where.error(key, f"{key}={v}: dates and times are not settings")
     kinds = _kinds(default, str(f.type))
+    if v is None:  # never from TOML; an override from Python resetting an optional value
+        if default is None or "None" in str(f.type) or f.metadata.get("optional"):
+            return None
+        raise where.error(key, f"{key}=None: expected {_kind_text(kinds)}")
     if isinstance(v, bool):
         ok = "bool" in kinds or "any" in kinds
     elif isinstance(v, int):
