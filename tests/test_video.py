@@ -91,17 +91,19 @@ def test_bad_options_are_one_line_errors(tmp_path):
 
 
 def test_defaults_are_the_cli_defaults(tmp_path):
-    """`heli-mj land` passes fps, size, view and shadows; a VideoSink made without them
-    films the same way (shadows off: --shadows is opt-in)."""
+    """`heli-mj land` passes fps, size, view and shadows (the [outputs] of its scenario:
+    defaults < file < options); a VideoSink made without them films the same way (shadows
+    off: --shadows is opt-in)."""
     import inspect
 
+    from heli_mj.cli.common import scenario
     from heli_mj.cli.main import build_parser
 
-    args = build_parser().parse_args(["land"])
+    o = scenario(build_parser().parse_args(["land"])).outputs
     defaults = inspect.signature(VideoSink).parameters
-    assert args.shadows is False
+    assert o.shadows is False
     for name in ("fps", "size", "view", "shadows"):
-        assert defaults[name].default == getattr(args, name), name
+        assert defaults[name].default == getattr(o, name), name
     assert VideoSink(tmp_path / "x.mp4").shadows is False
 
 

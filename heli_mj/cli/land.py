@@ -68,11 +68,13 @@ def cmd_land(args) -> int:
         path = getattr(o, f"{opt}_file")
         if path is not None:
             if not path.endswith(suffix):
-                raise ConfigError(f"--{opt} {path}: the file name must end in {suffix}")
+                raise ConfigError(f"--{opt} (or [outputs] {opt}_file) {path}: the file name "
+                                  f"must end in {suffix}")
             writable_dir(Path(path).resolve().parent)
         paths[opt] = Path(path) if path else out / default
     if len({p.resolve() for p in paths.values()}) < len(paths):
-        raise ConfigError("--video, --mcap and --plot must name different files")
+        raise ConfigError("--video, --mcap and --plot (or [outputs] video_file, mcap_file, "
+                          "plot_file) must name different files")
     if "video" in paths:
         from heli_mj import _gl
 

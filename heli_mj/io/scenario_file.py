@@ -9,7 +9,7 @@ key here, with no edit; a nested config dataclass is a sub-table, e.g. `[landing
     [helicopter]  HeliParams: Table 2.1                             (land, campaign)
     [outputs]     OutputSpec: video, MCAP and plot of a landing     (land)
     [sweep]       SweepSpec: how the Table 7.1 sweep runs           (sweep)
-    [campaign]    CampaignRun (n, workers, folder, backend) and CampaignConfig (its base
+    [campaign]    CampaignRun (n, workers, out, backend) and CampaignConfig (its base
                   landing and helicopter are [landing] and [helicopter])   (campaign)
 
 Precedence: defaults < preset < file < the command-line options given (`load(...,
