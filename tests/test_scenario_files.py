@@ -334,3 +334,6 @@ def test_readme_scenario_example_runs(tmp_path):
         r = _cli(*c.split()[1:], cwd=tmp_path)
         assert r.returncode == 0, (c, r.stderr)
         assert r.stdout.strip()
+        if c.startswith("heli-mj land"):  # the verdict the README quotes
+            printed = re.search(r"`(\w+: touchdown at .*?)`", " ".join(sec.split())).group(1)
+            assert r.stdout.splitlines()[0].startswith(printed), r.stdout
