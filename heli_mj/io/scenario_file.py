@@ -153,7 +153,6 @@ TABLES = (
                    "params": "the campaign's helicopter is [helicopter]"}),
 )
 TABLE = {t.name: t for t in TABLES}
-COMMANDS = ("land", "sweep", "campaign")
 
 
 @dataclass(frozen=True)
