@@ -140,6 +140,26 @@ def test_a_field_a_config_gains_is_a_key_with_no_edit(tmp_path, monkeypatch):
         sf.load(_write(tmp_path, "[landing.air]\nturbulence = 'none'\nwind_over_deck = 40\n"))
 
 
+def test_outputs_defaults_are_the_sinks_defaults():
+    """`land` with no [outputs] and no option writes what a sink made without options does."""
+    import inspect
+
+    from heli_mj.io.mcap.sink import McapSink
+    from heli_mj.io.video.sink import VideoSink
+
+    o = sf.OutputSpec()
+    names = {"x264_preset": (VideoSink, "preset"), "log_rate_hz": (McapSink, "rate_hz"),
+             "mcap_scene_hz": (McapSink, "scene_hz"),
+             "mcap_compression": (McapSink, "compression")}
+    for f in dataclasses.fields(o):
+        cls, param = names.get(f.name, (VideoSink, f.name))
+        params = inspect.signature(cls).parameters
+        if param in params:
+            assert params[param].default == getattr(o, f.name), f.name
+            names.pop(f.name, None)
+    assert not names
+
+
 # -- precedence --------------------------------------------------------------------------------
 def test_precedence_defaults_preset_file_options(tmp_path):
     from heli_mj.cli import land as land_cli

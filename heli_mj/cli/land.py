@@ -96,12 +96,15 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths, o) -> int:
         from heli_mj.io.video.sink import VideoSink
 
         sinks.append(VideoSink(paths["video"], fps=o.fps, size=tuple(o.size), view=o.view,
-                               shadows=o.shadows))
+                               shadows=o.shadows, reflections=o.reflections,
+                               antialias=o.antialias, overlay=o.overlay, hold_s=o.hold_s,
+                               crf=o.crf, preset=o.x264_preset))
         OUTPUTS.add(paths["video"], sinks[-1])
     if "mcap" in paths:
         from heli_mj.io.mcap.sink import McapSink
 
-        sinks.append(McapSink(paths["mcap"], rate_hz=o.log_rate_hz))
+        sinks.append(McapSink(paths["mcap"], rate_hz=o.log_rate_hz, scene_hz=o.mcap_scene_hz,
+                              compression=o.mcap_compression))
         OUTPUTS.add(paths["mcap"], sinks[-1])
     if "plot" in paths:
         from heli_mj.io.trace import TraceSink

@@ -54,6 +54,8 @@ from heli_mj.settings import allowed_text, check_settings, check_value, setting
 
 MAX_BYTES = 1 << 20  # a scenario file holds a few hundred settings
 VIEWS = ("chase", "wide", "both")
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow",
+                "slower", "veryslow")
 # H.264 yuv420p wants even sizes; 16 keeps the encoder's macroblocks whole
 VIDEO_W, VIDEO_H = (64, 1920), (64, 1088)
 
@@ -87,8 +89,19 @@ class OutputSpec:
                                     "of 16)", lo=VIDEO_W[0], hi=VIDEO_W[1])
     view: str = setting("chase", "camera: chase, wide, or both side by side", choices=VIEWS)
     shadows: bool = setting(False, "render shadows (2-3x slower)")
+    reflections: bool = setting(False, "render the sea's reflections (about 2x slower)")
+    antialias: bool = setting(False, "4x multisampling (about 1.6x slower on a CPU renderer)")
+    overlay: bool = setting(True, "video overlay: time, phase, height above the deck, verdict")
+    hold_s: float = setting(1.5, "the video holds its last frame with the verdict this long, s",
+                            lo=0.0, hi=60.0)
+    crf: int = setting(23, "H.264 quality (lower is better, larger files)", lo=0, hi=51)
+    x264_preset: str = setting("veryfast", "H.264 encoder speed", choices=X264_PRESETS)
     log_rate_hz: float = setting(100.0, "MCAP message rate, Hz", lo=0.0, hi=1000.0,
                                  open_lo=True)
+    mcap_scene_hz: float = setting(1.0, "MCAP: the 3D scene and the flown path republished at "
+                                   "this rate, Hz (0: only at the start)", lo=0.0, hi=100.0)
+    mcap_compression: str = setting("zstd", "MCAP chunk compression",
+                                    choices=("zstd", "lz4", "none"))
 
     def __post_init__(self) -> None:
         check_settings(self)
