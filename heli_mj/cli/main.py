@@ -31,7 +31,7 @@ def build_parser():
     import argparse
 
     from heli_mj import __version__
-    from heli_mj.cli import campaign, deck_predict, flights, hover, land, tools
+    from heli_mj.cli import campaign, config, deck_predict, flights, hover, land, tools
     from heli_mj.cli.common import Parser
 
     ap = Parser(prog="heli-mj", description=__doc__,
@@ -53,6 +53,7 @@ def build_parser():
     hover.register(add)
     campaign.register(add)
     deck_predict.register(add)
+    config.register(add)
     tools.register(add)
     return ap
 
