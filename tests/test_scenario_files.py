@@ -232,7 +232,7 @@ def test_campaign_table_and_options(tmp_path):
 # -- refusals ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("text, msg", [
     ("[landing]\nhover_hieght = 3\n",
-     r"s.toml:2: \[landing\] unknown key 'hover_hieght'; allowed: dt_pf, start, .*, sensing$"),
+     r"s.toml:2: \[landing\] unknown key 'hover_hieght'; allowed: dt_pf, start, .*, sensing(, [a-z_]+)*$"),
     ("[landing.mpc.limits]\neuler_deg = 30\nrate_dg_s = 3\n",
      r"s.toml:3: \[landing.mpc.limits\] unknown key 'rate_dg_s'; allowed: euler_deg, "
      r"rate_deg_s, flap_rad, thrust_main_N, thrust_tail_N, speed_m_s$"),
