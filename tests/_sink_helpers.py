@@ -22,8 +22,8 @@ class HoverThenDrop(BasePilot):
         self._ref = Reference(position=x0[0:3].copy(), velocity=np.zeros(3),
                               acceleration=np.zeros(3), euler=x0[6:9].copy(), omega=np.zeros(3))
 
-    def command(self, t, x, deck):
-        if t < self.t_drop:
+    def command(self, obs):
+        if obs.t < self.t_drop:
             self.phase = "hover"
             return self.u0
         self.phase = "drop"

@@ -4,11 +4,14 @@ records are built only when a sink is due; the differentiator holds at the 250 H
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
 
 from heli_mj.control.cascade import Differentiator
+from heli_mj.errors import ConfigError
 from heli_mj.io.trace import TraceSink
 from heli_mj.model.trim import trim
 from heli_mj.sim import frames
@@ -29,8 +32,8 @@ class HoldThenCut(BasePilot):
     def __init__(self, u0, t_cut):
         self.u0, self.t_cut = np.asarray(u0, dtype=float), t_cut
 
-    def command(self, t, x, deck):
-        return self.u0 if t < self.t_cut - 1e-9 else None
+    def command(self, obs):
+        return self.u0 if obs.t < self.t_cut - 1e-9 else None
 
 
 def _drop(control_every: int, judge: bool = True, steps_always: bool = False, x_off=(0, 0),
@@ -246,3 +249,61 @@ def test_deck_carries_a_box_between_ticks():
         rel = R.T @ (d.qpos[jq:jq + 3] - d.xpos[sc.deck_body])
         worst = max(worst, float(np.linalg.norm(rel - local)))
     assert worst < 0.01, worst
+
+
+class _Watch(HoldThenCut):
+    """HoldThenCut that keeps every Observation it is handed."""
+
+    def __init__(self, u0, t_cut):
+        super().__init__(u0, t_cut)
+        self.seen = []
+
+    def command(self, obs):
+        self.seen.append(obs)
+        return super().command(obs)
+
+
+def test_perfect_observation_carries_the_truth():
+    """With perfect sensing the pilot is handed the exact state and deck, the exact skid
+    clearance (the records' figure), no covariance and no readings, and weight on the skids
+    from the contact sensors once the dropped helicopter sits on the deck."""
+    sc = Scene()
+    tr = trim(sc.params)
+    pilot = _Watch(tr.u0, 0.2)
+    trace = TraceSink()
+    jd = TouchdownJudge(sc, TouchdownConfig(settle_time=1.0))
+    sim = Simulation(sc, DECK, pilot, observers=[jd], sinks=[trace], control_every=4)
+    x0 = tr.x0.copy()
+    x0[0:3] = (0.0, 0.0, -0.9)
+    sim.init_state(x0)
+    run_with_sinks(sim, 2.0, jd.result)
+    obs = pilot.seen
+    assert len(obs) == sim.k // 4
+    rows = {t: i for i, t in enumerate(trace.t.tolist())}
+    by_t = {o.t: o for o in obs}
+    assert len(rows) > 100
+    for t, i in rows.items():  # the records' truth is what the pilot was handed
+        o = by_t[t]
+        assert o.sensing == "perfect" and o.P is None and o.tag is None and o.ship is None
+        assert not o.readings and o.deck_prediction is None
+        np.testing.assert_array_equal(o.x, trace.x[i])
+        assert o.height_above_deck == trace.height[i]
+        np.testing.assert_array_equal(o.deck.position, trace.deck_pos[i])
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        obs[0].t = 1.0
+    t_td = jd.result()["t_touchdown"]
+    loaded = [o.t for o in obs if o.weight_on_skids]
+    assert loaded and t_td <= loaded[0] <= t_td + 0.008  # a tick plus the sensors' step
+    assert not any(o.weight_on_skids for o in obs if o.t < t_td)
+    h = [o.height_above_deck for o in obs]
+    assert h[0] > 0.4 and abs(h[-1]) < 0.01  # resting on the skids at the end
+
+
+def test_old_three_argument_pilot_is_refused_with_how_to_port():
+    class Old(BasePilot):
+        def command(self, t, x, deck):
+            return None
+
+    with pytest.raises(ConfigError, match=r"command\(t, x, deck\) must take one "
+                       r"Observation: write command\(self, obs\)"):
+        Simulation(Scene(), DECK, Old())

@@ -25,15 +25,15 @@ from heli_mj.sim.scene import FLIGHT_SENSORS, Scene, SceneConfig
 
 
 class _Recording(Onboard):
-    """Onboard that keeps every tick's (t, arrived measurements)."""
+    """Onboard that keeps every tick's (t, arrived measurements, ship messages)."""
 
     def __init__(self, *a, **kw):
         super().__init__(*a, **kw)
         self.fed: list = []
 
-    def fuse(self, t, ms):
-        self.fed.append((t, list(ms)))
-        return super().fuse(t, ms)
+    def observe(self, t, ms, deck, ship=()):
+        self.fed.append((t, list(ms), list(ship)))
+        return super().observe(t, ms, deck, ship)
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +42,9 @@ def realistic_run():
     commands: list = []
     orig = LandingPilot.command
 
-    def recording(self, t, x, deck):
-        u = orig(self, t, x, deck)
-        commands.append((t, None if u is None else np.array(u, dtype=float)))
+    def recording(self, obs):
+        u = orig(self, obs)
+        commands.append((obs.t, None if u is None else np.array(u, dtype=float)))
         return u
 
     mp.setattr(landing_mod, "Onboard", _Recording)
@@ -123,26 +123,90 @@ def test_ekf_consistent_over_the_landing(realistic_run):
     assert lo < np.mean(samples) < hi, (np.mean(samples), lo, hi)
 
 
-def test_commands_depend_on_the_truth_only_through_the_sensors(realistic_run):
-    """Replay the recorded sensor readings into a fresh filter and a fresh pilot with no truth
-    at all (the deck's motion is the deck reference the pilot is given): the same commands."""
-    r, pilot0, sim, commands = realistic_run
-    cfg = preset("realistic")
-    fed = sim.perception.fed
-    assert len(fed) == len(commands)
+def _fresh_pilot_and_onboard(sim, pilot0, cfg):
     deck = sim.deck
     x0 = sim.perception.x0  # the known start both the filter and the planner begin from
     dt = sim.scene.timestep * cfg.control_every
     pilot = LandingPilot(pilot0.params, cfg, deck, dt)
     ob = Onboard(cfg.sensing, sim.scene, deck, x0, 0.0, seed=cfg.seed, listeners=[pilot])
     pilot.start(x0)
-    for (t, ms), (tc, u_rec) in zip(fed, commands, strict=True):
+    return pilot, ob
+
+
+def _same_commands(got, commands):
+    assert len(got) == len(commands)
+    for (t, u), (tc, u_rec) in zip(got, commands, strict=True):
         assert t == tc
-        u = pilot.command(t, ob.fuse(t, ms), deck.state(t))
         if u_rec is None:
             assert u is None
         else:
             np.testing.assert_array_equal(u, u_rec)
+
+
+def test_commands_depend_on_the_truth_only_through_the_sensors(realistic_run):
+    """Replay the recorded sensor readings into a fresh filter and a fresh pilot with no truth
+    at all (the deck's motion is the deck reference the pilot is given): the same commands."""
+    r, pilot0, sim, commands = realistic_run
+    cfg = preset("realistic")
+    fed = sim.perception.fed
+    pilot, ob = _fresh_pilot_and_onboard(sim, pilot0, cfg)
+    got = []
+    for t, ms, ship in fed:
+        obs = ob.observe(t, ms, sim.deck.state(t), ship)
+        got.append((t, pilot.command(obs)))
+    _same_commands(got, commands)
+
+
+class _Replayer:
+    """Stands in for a truth-fed sensor: hands out the recorded readings of its kind whatever
+    truth it is given."""
+
+    def __init__(self, kind):
+        self.kind, self.now = kind, []
+
+    def due(self, t):
+        return False
+
+    def sample(self, t, *truth):
+        return [m for m in self.now if m.kind == self.kind]
+
+    def poll(self, t):  # as the ship link: every recorded message of the tick
+        return list(self.now)
+
+
+def test_a_perturbed_truth_with_the_same_readings_gives_the_same_commands(realistic_run):
+    """`Onboard.perceive` with a truth perturbed everywhere (position, velocity, attitude,
+    rates), its sensors handing out the recorded readings: the pilot's commands are the
+    recorded ones, for two different perturbations."""
+    r, pilot0, sim, commands = realistic_run
+    cfg = preset("realistic")
+    fed = sim.perception.fed
+    truth = {t: x for t, _, x in sim.perception.history}
+    seen = []
+    for seed in (1, 2):
+        rng = np.random.default_rng(seed)
+        pilot, ob = _fresh_pilot_and_onboard(sim, pilot0, cfg)
+        replay = {k: _Replayer(k) for k in ob.truth_sensors}
+        ob.truth_sensors = replay
+        link = _Replayer("ship")
+        ob.ship_link = link
+        got, fields = [], []
+        for t, ms, ship in fed:
+            ob._arrived = [m for m in ms if m.kind not in replay]  # the MuJoCo-fed ones
+            for rp in replay.values():
+                rp.now = ms
+            link.now = ship
+            x_wrong = truth[t] + rng.normal(0.0, 0.5, 12)
+            obs = ob.perceive(None, t, x_wrong, sim.deck.state(t))
+            assert obs.sensing == "realistic" and obs.P.shape == (12, 12)
+            fields.append((obs.x, obs.P, obs.height_above_deck, obs.weight_on_skids,
+                           None if obs.tag is None else obs.tag.value))
+            got.append((t, pilot.command(obs)))
+        _same_commands(got, commands)
+        seen.append(fields)
+    for a, b in zip(*seen, strict=True):  # nothing the pilot is handed saw the perturbation
+        for fa, fb in zip(a, b, strict=True):
+            np.testing.assert_array_equal(fa, fb)
 
 
 def test_same_seed_same_run(realistic_run):

@@ -299,7 +299,7 @@ def test_a_video_without_a_frame_is_removed(tmp_path):
     from heli_mj.world.deck import SinusoidDeck
 
     class Idle(BasePilot):
-        def command(self, t, x, deck):
+        def command(self, obs):
             return None
 
     v = VideoSink(tmp_path / "x.mp4", size=(64, 64))

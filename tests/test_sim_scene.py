@@ -71,7 +71,7 @@ class _Hold(BasePilot):
     def __init__(self, u):
         self.u = u
 
-    def command(self, t, x, deck):
+    def command(self, obs):
         return self.u
 
     def reference(self):

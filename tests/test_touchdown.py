@@ -24,7 +24,7 @@ class IdlePilot(BasePilot):
     def __init__(self):
         self.told_at = None
 
-    def command(self, t, x, deck):
+    def command(self, obs):
         return None
 
     def reference(self):

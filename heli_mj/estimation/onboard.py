@@ -12,9 +12,12 @@ EKF fed by the sensors of `heli_mj.sensing`). `Onboard` is the realistic one, pl
   switches (the skid `contact` sensors' normal forces).
 - `perceive(sim, t, x_true, deck)`, at each tick's start: the sensors MuJoCo has no model of
   sample the truth the loop knows (GNSS, RTK baseline to the ship's antenna, dual-antenna
-  heading from the true pose; the tag camera through its pinhole model, `vision` "model"),
-  every measurement that has arrived goes to `Ekf.step`, and the estimate's 12-state is what
-  the pilot gets.
+  heading from the true pose; the tag camera through its pinhole model, `vision` "model"; the
+  ship's data link from the deck motion), every measurement that has arrived goes to
+  `Ekf.step` (`observe`, which sees no truth), and the pilot gets an
+  `heli_mj.sim.observation.Observation`: the estimate's 12-state and covariance, the
+  altimeter's skid clearance, the weight-on-skids switches, the latest tag pose and ship
+  message, and every sensor's latest reading.
 
 The EKF's deck reference (RTK, altimeter, vision) is the deck motion itself (the deck oracle,
 until a deck predictor takes its place). `errors` keeps the estimation error (truth minus
@@ -23,8 +26,10 @@ estimate) at every tick, for `summary`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -33,12 +38,14 @@ from heli_mj.estimation.ekf import Ekf, EkfConfig, Estimate
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, RATE, VEL
 from heli_mj.sensing import gnss as G
-from heli_mj.sensing.altimeter import AltimeterConfig, LaserAltimeter
+from heli_mj.sensing.altimeter import AltimeterConfig, LaserAltimeter, skid_clearance_from_range
 from heli_mj.sensing.base import Measurement
 from heli_mj.sensing.imu import Imu, ImuConfig
+from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig
 from heli_mj.sensing.skids import SkidsConfig, WeightOnSkids
 from heli_mj.sensing.vision import TagCamera, VisionConfig
 from heli_mj.settings import check_settings, setting
+from heli_mj.sim.observation import Observation
 
 SENSING_MODES = ("perfect", "realistic")
 VISION_MODES = ("off", "model", "render")
@@ -70,6 +77,8 @@ class SensingConfig:
     # keep them open
     skids: SkidsConfig = field(default_factory=lambda: SkidsConfig(debounce_s=0.004))
     camera: VisionConfig = field(default_factory=VisionConfig)
+    ship_enabled: bool = True  # the ship's data link (the pilot's `Observation.ship`)
+    ship: ShipLinkConfig = field(default_factory=ShipLinkConfig)  # its seed: the sensors'
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -113,6 +122,14 @@ class Onboard:
             self.truth_sensors["gnss"] = G.Gnss(cfg.gnss, s)
         if cfg.vision == "model":
             self.truth_sensors["vision"] = TagCamera(cfg.camera, s)
+        # the ship's motion reference unit, radioed over the data link (read by the pilot and
+        # the deck predictors, not by the helicopter's filter)
+        self.ship_link = (ShipLink(deck, dataclasses.replace(cfg.ship, seed=s), t0)
+                          if cfg.ship_enabled else None)
+        self.latest_ship = None
+        # taps(t, measurements, ship messages, observation, x_true) after each tick's
+        # perception, e.g. a log writer; they must not change what they are given
+        self.taps: list = []
         m = scene.model
         self._scene = scene
         self._gyro = _cols(m, "imu_gyro")
@@ -155,7 +172,11 @@ class Onboard:
                 out += sk.sample(t)
 
     # -- at a tick's start: the truth-fed sensors and the filter --------------------------
-    def perceive(self, sim, t: float, x_true: np.ndarray, deck) -> np.ndarray:
+    def perceive(self, sim, t: float, x_true: np.ndarray, deck) -> Observation:
+        """The tick's `Observation`: the sensors MuJoCo has no model of sample the truth
+        (x_true and the deck, as real antennas, cameras and the ship's MRU would see them),
+        then `observe` fuses what has arrived. x_true reaches the observation only through
+        those sensors (and is kept beside the estimate in `errors` and `history`)."""
         p, v = x_true[POS], x_true[VEL]
         R = rotation(x_true[EUL])
         w = x_true[RATE]
@@ -173,12 +194,38 @@ class Onboard:
             elif kind == "vision":
                 ms += s.sample(t, p, R, deck)
         self._arrived = []
-        x = self.fuse(t, ms)
+        ship = self.ship_link.poll(t) if self.ship_link is not None else []
+        obs = self.observe(t, ms, deck, ship)
+        x = obs.x
         if self.keep:
             self.history.append((t, self.estimate, np.array(x_true)))
         e_att = wrap_angle_vec(x_true[EUL] - x[EUL])
         self.errors.append((t, np.concatenate([p - x[POS], v - x[VEL], e_att])))
-        return x
+        for tap in self.taps:
+            tap(t, ms, ship, obs, x_true)
+        return obs
+
+    def observe(self, t: float, ms: list[Measurement], deck, ship=()) -> Observation:
+        """The observation from the measurements `ms` and ship-link messages `ship` that
+        arrived by t, and the deck state the pilot is given at t: the filter's step (`fuse`),
+        then the latest reading of every sensor. No truth enters here."""
+        x = self.fuse(t, ms)
+        for msg in ship:
+            self.latest_ship = msg
+        est = self.estimate
+        latest = self.latest
+        alt = latest.get("altimeter")
+        if alt is None:
+            h = math.nan
+        else:
+            h = skid_clearance_from_range(float(alt.value[0]), est.R, deck.normal_up,
+                                          self.cfg.altimeter.position_body)
+        sk = latest.get("skids")
+        return Observation(
+            t=t, x=x, P=est.P, deck=deck, deck_prediction=None, height_above_deck=h,
+            weight_on_skids=bool(sk is not None and np.any(sk.value)),
+            tag=latest.get("vision"), ship=self.latest_ship, sensing="realistic",
+            readings=MappingProxyType(dict(latest)))
 
     def fuse(self, t: float, ms: list[Measurement]) -> np.ndarray:
         """The filter's step on the measurements `ms` that arrived by t; the 12-state for the

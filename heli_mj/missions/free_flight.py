@@ -37,11 +37,11 @@ class TrajectoryPilot(BasePilot):
         self._ref: Reference | None = None
         self._target: tuple | None = None
 
-    def command(self, t, x, deck):
-        pos, vel, acc = self.trajectory(t)
+    def command(self, obs):
+        pos, vel, acc = self.trajectory(obs.t)
         self._target = (pos, vel, acc)
         self._ref = None  # built when asked for (a sink's record), not at every tick
-        return self.cascade.command(x, pos, vel, acc)
+        return self.cascade.command(obs.x, pos, vel, acc)
 
     def reference(self):
         if self._ref is None and self._target is not None:
@@ -59,7 +59,8 @@ class AttitudePilot(BasePilot):
         self.att, self.T_M, self.amp = att, T_M, amp
         self._ref = None
 
-    def command(self, t, x, deck):
+    def command(self, obs):
+        t, x = obs.t, obs.x
         ref = self.amp * np.sin(t) * np.ones(3)
         rate = self.amp * np.cos(t) * np.ones(3)
         acc = -self.amp * np.sin(t) * np.ones(3)

@@ -16,7 +16,8 @@ from heli_mj.model.rotor import reaction_torque
 from heli_mj.model.state import ATTITUDE, POS, VEL
 from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
-from heli_mj.world.deck import DeckMotion, DeckState
+from heli_mj.sim.observation import Observation
+from heli_mj.world.deck import DeckMotion
 
 
 class LandingPilot(BasePilot):
@@ -194,7 +195,8 @@ class LandingPilot(BasePilot):
             self.phase = "settle"
             self.cascade.translational.freeze_integral = True
 
-    def command(self, t: float, x: np.ndarray, deck: DeckState):
+    def command(self, obs: Observation):
+        t, x = obs.t, obs.x
         cfg = self.cfg
         if t + self.dt >= self.stop_at - 1e-9 and self._report.stop is None:
             self._report.stop = "waved off"  # after holding the hover a while
@@ -214,7 +216,7 @@ class LandingPilot(BasePilot):
             self._begin_touchdown(t, x)
         elif self.phase == "touchdown" and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
-        return self._track.command(t, x, deck)
+        return self._track.command(obs)
 
     def reference(self) -> Reference | None:
         return None if self.phase == "settle" else self._track.reference()

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from heli_mj.errors import ConfigError
+from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
 from heli_mj.sensing.base import DeckPose, DropoutConfig, NoiseConfig, Sensor
 
 
@@ -74,3 +75,15 @@ class LaserAltimeter(Sensor):
         if not (math.isfinite(r) and cfg.min_range_m <= r <= cfg.max_range_m):
             return None  # nothing hit, or out of range
         return np.array([r + e]), self._cov
+
+
+def skid_clearance_from_range(range_m: float, R: np.ndarray, n_up: np.ndarray,
+                              position_body) -> float:
+    """The lowest skid point's height above the deck plane along its normal (m), from a beam
+    range: the beam from `position_body` (FRD) along body +z meets the plane at range_m, so a
+    body point c sits n_up . R (c - position_body) - range_m n_up . R e_z above it; minimised
+    over the skid corners (+-X, +-Y, Z) as in `heli_mj.sim.observation.skid_clearance`. R body
+    -> NED (eq. 2.10), n_up the deck's upward unit normal (NED)."""
+    b = R.T @ np.asarray(n_up, dtype=float)
+    corner = -SKID_HALF_LENGTH * abs(b[0]) - SKID_HALF_TRACK * abs(b[1]) + SKID_BOTTOM * b[2]
+    return float(corner - b @ np.asarray(position_body, dtype=float) - range_m * b[2])

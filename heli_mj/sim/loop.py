@@ -2,7 +2,8 @@
 
 One call of `Simulation.step` is one control tick of `control_every` physics steps:
 
-    deck motion -> state (thesis frame) -> pilot (planner + cascade) -> rotor wrench ->
+    deck motion -> state (thesis frame) -> observation (the truth, or the onboard perception's
+    estimate and sensor readings) -> pilot (planner + cascade) -> rotor wrench ->
     actuator ctrl -> the tick's physics steps in MuJoCo's C code (`mujoco.rollout`, which
     returns every substep's sensors) -> touchdown judge (contact sensors of every substep)
     -> sinks (a record only when one is due)
@@ -15,6 +16,7 @@ feed-forward. Contacts are resolved at every physics step: the judge reads per-s
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -24,10 +26,10 @@ import mujoco.rollout
 import numpy as np
 
 from heli_mj.errors import ConfigError, SimulationError, SinkError
-from heli_mj.model.dynamics import drag_force, rotation
-from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
-from heli_mj.model.state import EUL, POS, VEL
-from heli_mj.sim.scene import Scene
+from heli_mj.model.dynamics import drag_force
+from heli_mj.model.state import VEL
+from heli_mj.sim.observation import Observation, skid_clearance
+from heli_mj.sim.scene import SKID_GEOMS, Scene
 from heli_mj.world.deck import DeckMotion, DeckState
 from heli_mj.world.wind import Wind
 
@@ -86,12 +88,13 @@ class PilotReport:
 
 @runtime_checkable
 class Pilot(Protocol):
-    """Anything that turns (t, measured state, deck) into rotor inputs; None = rotors off. A
-    pilot never holds the simulation: it talks to the loop through `report()`."""
+    """Anything that turns an `Observation` (what it may know at the tick: time, state,
+    covariance, deck, sensor readings) into rotor inputs (a, b, T_M, T_T); None = rotors off.
+    A pilot never holds the simulation: it talks to the loop through `report()`."""
 
     phase: str
 
-    def command(self, t: float, x: np.ndarray, deck: DeckState) -> np.ndarray | None: ...
+    def command(self, obs: Observation) -> np.ndarray | None: ...
 
     def reference(self) -> Reference | None: ...
 
@@ -99,11 +102,11 @@ class Pilot(Protocol):
 
 
 class BasePilot:
-    """A pilot with nothing to report: subclass it and write `command`."""
+    """A pilot with nothing to report: subclass it and write `command(self, obs)`."""
 
     phase = "pilot"
 
-    def command(self, t: float, x: np.ndarray, deck: DeckState) -> np.ndarray | None:
+    def command(self, obs: Observation) -> np.ndarray | None:
         raise NotImplementedError
 
     def reference(self) -> Reference | None:
@@ -111,6 +114,28 @@ class BasePilot:
 
     def report(self) -> PilotReport | None:
         return None
+
+
+def check_pilot(pilot) -> None:
+    """A ConfigError unless `pilot` has the Pilot protocol's members and a `command` that
+    takes the one Observation (the old `command(t, x, deck)` says how to port it)."""
+    if not isinstance(pilot, Pilot):
+        missing = [n for n in ("phase", "command", "reference", "report")
+                   if not hasattr(pilot, n)]
+        raise ConfigError(f"pilot {type(pilot).__name__} lacks {', '.join(missing)}; "
+                          "subclass heli_mj.sim.loop.BasePilot")
+    try:
+        sig = inspect.signature(pilot.command)
+    except (TypeError, ValueError):  # a builtin without a signature: trust it
+        return
+    try:
+        sig.bind(None)
+    except TypeError:
+        names = ", ".join(sig.parameters)
+        raise ConfigError(
+            f"pilot {type(pilot).__name__}.command({names}) must take one Observation: write "
+            "command(self, obs) and read obs.t, obs.x and obs.deck (heli_mj.sim.observation)"
+        ) from None
 
 
 class Sink(Protocol):
@@ -151,13 +176,14 @@ class BlockObserver(Protocol):
 
 
 class Perception(Protocol):
-    """What stands between the truth and the pilot (optional; None: the pilot reads the exact
-    state, as in the thesis). `perceive(sim, t, x_true, deck)` at each tick's start returns
-    the 12-state the pilot is handed; `observe_block(sim, block)` after each tick's physics
-    gets every step's sensors (e.g. `heli_mj.estimation.onboard.Onboard`)."""
+    """What stands between the truth and the pilot (optional; None: the pilot is handed
+    `Observation.perfect`, the exact state, as in the thesis). `perceive(sim, t, x_true,
+    deck)` at each tick's start returns the `Observation` the pilot is handed;
+    `observe_block(sim, block)` after each tick's physics gets every step's sensors (e.g.
+    `heli_mj.estimation.onboard.Onboard`)."""
 
     def perceive(self, sim: Simulation, t: float, x_true: np.ndarray,
-                 deck: DeckState) -> np.ndarray: ...
+                 deck: DeckState) -> Observation: ...
 
     def observe_block(self, sim: Simulation, block: TickBlock) -> None: ...
 
@@ -188,11 +214,7 @@ class Simulation:
         config: dict | None = None,
         perception: Perception | None = None,
     ):
-        if not isinstance(pilot, Pilot):
-            missing = [n for n in ("phase", "command", "reference", "report")
-                       if not hasattr(pilot, n)]
-            raise ConfigError(f"pilot {type(pilot).__name__} lacks {', '.join(missing)}; "
-                              "subclass heli_mj.sim.loop.BasePilot")
+        check_pilot(pilot)
         self.scene = scene
         self.deck = deck
         self.pilot = pilot
@@ -211,6 +233,7 @@ class Simulation:
         self.tick_t = float(scene.data.time)  # start time of the last tick
         self.tick_x: np.ndarray | None = None  # thesis state at the last tick's start
         self.tick_x_pilot: np.ndarray | None = None  # the state the pilot was handed
+        self.tick_obs: Observation | None = None  # the observation the pilot was handed
         self.tick_events: list[str] = []  # events of the last tick
         self._pending_events: list[str] = []
         self._plan = None
@@ -232,6 +255,11 @@ class Simulation:
         self._end_state = np.empty(self._state0.shape[1])
         self._end_warm = np.empty(m.nv)
         self._block: TickBlock | None = None
+        # perfect sensing's weight-on-skids: the skid contact sensors (contact counts)
+        js = scene.sensors
+        self._skid_found = ([int(c) for g, c in zip(js.geom_names, js.found.tolist(),
+                                                   strict=True) if g in SKID_GEOMS]
+                            if js is not None else [])
 
     @property
     def t(self) -> float:
@@ -274,11 +302,14 @@ class Simulation:
         ds = self.deck.state(t)
         sc.prescribe_deck(ds)  # pose and velocity at the tick, feed-forward for its steps
         x = sc.heli_state()
-        if self.perception is None:
-            self.tick_x_pilot = x
+        if self.perception is None:  # the truth: skids loaded at the last physics step
+            sd = d.sensordata
+            obs = Observation.perfect(t, x, ds, any(sd[c] > 0.0 for c in self._skid_found))
         else:
-            self.tick_x_pilot = self.perception.perceive(self, t, x, ds)
-        u = self.pilot.command(t, self.tick_x_pilot, ds)
+            obs = self.perception.perceive(self, t, x, ds)
+        self.tick_obs = obs
+        self.tick_x_pilot = obs.x
+        u = self.pilot.command(obs)
         self.u = _ZERO4 if u is None else np.asarray(u, dtype=float)
         sc.apply_rotor(u)
         self._take_report()
@@ -416,12 +447,11 @@ class Simulation:
         sc = self.scene
         blk = self._block
         forces = sc.contact_forces(blk.sensordata[0]) if blk is not None and blk.n else {}
-        # lowest skid corner above the deck plane, along its normal, at the tick's start:
-        # min over the corners (+-X, +-Y, Z) of n_b . r is -X|n_bx| - Y|n_by| + Z n_bz
-        n_up = ds.normal_up
-        n_b = rotation(x[EUL]).T @ n_up
-        h = float((x[POS] - ds.position) @ n_up) + (
-            -SKID_HALF_LENGTH * abs(n_b[0]) - SKID_HALF_TRACK * abs(n_b[1]) + SKID_BOTTOM * n_b[2])
+        # lowest skid corner above the deck plane, along its normal, at the tick's start (the
+        # truth: perfect sensing handed the pilot the same figure)
+        obs = self.tick_obs
+        h = (obs.height_above_deck if obs is not None and obs.sensing == "perfect"
+             else skid_clearance(x, ds))
         plan_t, plan = (None, None)
         if self._plan is not None:
             plan_t, plan = self._plan
