@@ -159,3 +159,76 @@ CONTACTS = _obj("heli_mj.Contacts", {
 }, desc="Helicopter-deck contact normal forces")
 TOUCHDOWN = {"type": "object", "title": "heli_mj.Touchdown",
              "description": "The run's result (touchdown verdict and metrics), as returned"}
+
+
+# -- realistic sensing: each sensor's readings, the estimate and its error --------------------
+# Every reading carries its time of validity `t` (when the truth it measures was sampled) and
+# its `t_arrival` (when it reached the helicopter's computer, the message's log time).
+
+
+def _xyz(desc: str, unit: str) -> dict:
+    return _obj(None, {k: _num(f"{k} ({unit})") for k in ("x", "y", "z")}, desc=desc)
+
+
+def _reading(title: str, desc: str, props: dict) -> dict:
+    return _obj(title, {"t": _num("time of validity of the reading (s)"),
+                        "t_arrival": _num("time it arrived onboard (s); latency = t_arrival - t"),
+                        **props}, desc=desc)
+
+
+SENSOR_IMU = _reading("heli_mj.sensors.Imu", "IMU sample (gyro and accelerometer at the imu "
+                      "site, body FRD axes): noise, biases and range clipping included", {
+                          "gyro": _xyz("angular rate, body FRD", "rad/s"),
+                          "accel": _xyz("specific force f = R^T (a - g), body FRD (at rest "
+                                        "(0, 0, -9.81))", "m/s^2")})
+SENSOR_GNSS = _reading("heli_mj.sensors.Gnss", "standalone GNSS fix of the antenna", {
+    "position": _ned("antenna position, NED", "m"),
+    "velocity": _ned("antenna velocity, NED", "m/s")})
+SENSOR_RTK = _reading("heli_mj.sensors.Rtk", "RTK moving baseline", {
+    "baseline": _ned("helicopter antenna minus ship antenna, NED", "m")})
+SENSOR_HEADING = _reading("heli_mj.sensors.Heading", "dual-antenna GNSS heading", {
+    "psi": _num("yaw (ZYX), (-pi, pi] (rad)")})
+SENSOR_ALTIMETER = _reading("heli_mj.sensors.Altimeter", "downward laser altimeter", {
+    "range": _num("range along the body +z beam to the deck (m), not the height")})
+SENSOR_SKIDS = _reading("heli_mj.sensors.Skids", "debounced weight-on-skids switches", {
+    "loaded": {"type": "object", "additionalProperties": BOOL,
+               "description": "per skid: weight on it"},
+    "any": BOOL})
+SENSOR_TAG = _reading("heli_mj.sensors.Tag", "the pad's AprilTag seen by the downward camera: "
+                      "the tag's pose in the camera frame (OpenCV: x right, y down in the image, "
+                      "z along the optical axis)", {
+                          "position": _xyz("tag centre in the camera frame", "m"),
+                          "rotation": _xyz("rotation vector of R tag -> camera", "rad"),
+                          "sigma_position": _xyz("1-sigma of position, the sensor's own claim",
+                                                 "m")})
+SENSOR_SHIP = _reading("heli_mj.sensors.Ship", "the ship's data link: the pad's motion from the "
+                       "ship's motion reference unit", {
+                           "position": _ned("pad position, NED", "m"),
+                           "euler": EULER,
+                           "velocity": _ned("pad velocity, NED", "m/s"),
+                           "omega": RATES})
+_SIGMAS = _obj(None, {"s": _ned("position 1-sigma", "m"), "v": _ned("velocity 1-sigma", "m/s"),
+                      "euler": _obj(None, {k: _num(f"{k} 1-sigma (rad)")
+                                           for k in ("phi", "theta", "psi")}),
+                      "omega": _obj(None, {k: _num(f"{k} 1-sigma (rad/s)")
+                                           for k in ("p", "q", "r")})},
+               desc="square roots of the covariance's diagonal")
+ESTIMATE = _obj("heli_mj.Estimate", {
+    "t": _num("simulated time (s)"),
+    "s": _ned("estimated position of the centre of gravity, NED", "m"),
+    "v": _ned("estimated velocity, NED", "m/s"),
+    "euler": EULER, "omega": RATES,
+    "sigma": _SIGMAS,
+    "gyro_bias": _xyz("estimated gyro bias, body FRD", "rad/s"),
+    "accel_bias": _xyz("estimated accelerometer bias, body FRD", "m/s^2"),
+}, desc="The EKF's 12-state (what the pilot flies on) and its 1-sigma spreads")
+ESTIMATE_ERROR = _obj("heli_mj.EstimateError", {
+    "t": _num("simulated time (s)"),
+    "s": _ned("position estimate minus truth, NED", "m"),
+    "v": _ned("velocity estimate minus truth, NED", "m/s"),
+    "euler": _obj(None, {k: _num(f"{k} estimate minus truth, wrapped (rad)")
+                         for k in ("phi", "theta", "psi")}),
+    "omega": _obj(None, {k: _num(f"{k} estimate minus truth (rad/s)") for k in ("p", "q", "r")}),
+    "nees": _num("normalised estimation error squared of (s, v, Theta) over its covariance "
+                 "(9 dof; mean 9 when consistent)"),
+}, desc="Estimation error (estimate minus truth) at the estimate's tick")

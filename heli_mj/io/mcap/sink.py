@@ -2,7 +2,10 @@
 
 World frame "world" is MuJoCo's z-up world (x north, y west, z up); child frames "helicopter"
 and "deck" are the two free bodies. Numeric topics are in the thesis's frames (NED, FRD, Euler
-ZYX, SI units, rad). log_time = publish_time = simulated time in ns.
+ZYX, SI units, rad). log_time = publish_time = simulated time in ns. With realistic sensing
+(`sim.perception` an `heli_mj.estimation.onboard.Onboard`) the log also has every sensor's
+readings on /sensors/* (logged when they arrived), /estimate and /estimate_error
+(`heli_mj.io.mcap.sensing`).
 
 Messages are serialized in the simulation's thread and handed to a writer thread through a
 deque; only that thread touches the mcap Writer, so a Ctrl-C landing anywhere in the loop can
@@ -29,6 +32,7 @@ import numpy as np
 from heli_mj import __version__
 from heli_mj.errors import ConfigError, SinkError
 from heli_mj.io.mcap import schemas as fs
+from heli_mj.io.mcap import sensing
 from heli_mj.io.mcap.scene import (
     DECK,
     HELI,
@@ -175,6 +179,7 @@ class McapSink:
         self.removed: str | None = None  # why the file was removed (a failed write), if it was
         self._trail: list[np.ndarray] = []
         self._t_trail = -math.inf
+        self._sensing: sensing.SensingTopics | None = None
 
     # -- Sink protocol -----------------------------------------------------------------------
     def start(self, sim) -> None:
@@ -192,8 +197,16 @@ class McapSink:
                 "world_frame": "MuJoCo z-up (x north, y west, z up); topics in NED/FRD",
             }
         }
-        self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta, TOPICS)
+        # realistic sensing: the sensors' readings, the estimate and its error (its taps)
+        onboard = getattr(sim, "perception", None)
+        if not hasattr(onboard, "taps"):
+            onboard = None
+        topics = dict(TOPICS, **sensing.TOPICS) if onboard is not None else TOPICS
+        self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta, topics)
         self._cid = self._thread.channel_ids
+        if onboard is not None:
+            self._sensing = sensing.SensingTopics(self._put, self.rate_hz, self._ns)
+            self._sensing.start(onboard)
         sc = sim.scene
         self._geom_names = [sc.model.geom(g).name for g in sc.heli_geoms]
         self._static = [
@@ -235,6 +248,9 @@ class McapSink:
         self._finished = True
 
     def close(self) -> None:
+        if self._sensing is not None:
+            self._sensing.stop()
+            self._sensing = None
         th = self._thread
         if th is None:
             return
