@@ -66,3 +66,24 @@ def test_two_views_are_labelled_and_divided():
     ch = _changed(out, raw)
     assert ch[: H // 8, W - 60: W].any() and ch[: H // 8, 2 * W - 60:].any()  # labels
     assert np.all(out[H // 2, W] == 0) and np.all(out[H // 2, W // 2] == GREY)  # divider
+
+
+def test_sensing_mode_is_a_line_under_the_height():
+    """The sensing line (what the pilot flies on) is drawn below the height line, and
+    `sensing_label` names the mode of a simulation's perception."""
+    from types import SimpleNamespace
+
+    from heli_mj.estimation.onboard import SensingConfig
+    from heli_mj.io.video.overlay import sensing_label
+
+    base = {"t": 3.25, "phase": "descent", "height": 1.5, "touchdown": None}
+    vp = [("chase", (0, 0, W, H))]
+    without = draw_hud(_frame(), base, vp)
+    with_line = draw_hud(_frame(), dict(base, sensing="sensing realistic, vision model"), vp)
+    extra = _changed(with_line, without)
+    rows = np.nonzero(extra.any(axis=1))[0]
+    assert rows.size and rows.min() > np.nonzero(_changed(without, _frame()).any(axis=1))[0].max()
+    assert sensing_label(SimpleNamespace(perception=None)) == "sensing perfect"
+    real = SimpleNamespace(perception=SimpleNamespace(cfg=SensingConfig(mode="realistic",
+                                                                        vision="off")))
+    assert sensing_label(real) == "sensing realistic, vision off"

@@ -1,4 +1,5 @@
-"""The video's head-up text: time, phase and height above the deck at the top left, the
+"""The video's head-up text: time, phase, height above the deck and the sensing mode (what
+the pilot flies on: perfect, or realistic with its vision mode) at the top left, the
 touchdown time under them, the verdict lines (from `heli_mj.io.verdict`) at the bottom left,
 view names when two views share the image. Drawn with PIL onto the rendered pixels."""
 
@@ -44,12 +45,23 @@ def line_color(i: int, line: str) -> tuple[int, int, int]:
     return RED if line.startswith("!") else WHITE
 
 
+def sensing_label(sim) -> str:
+    """The HUD's sensing line for a simulation: "sensing perfect" (the pilot reads the exact
+    state) or "sensing realistic, vision <mode>" (its perception's `cfg`, an
+    `heli_mj.estimation.onboard.SensingConfig`)."""
+    cfg = getattr(getattr(sim, "perception", None), "cfg", None)
+    if cfg is None or not getattr(cfg, "realistic", False):
+        return "sensing perfect"
+    return f"sensing realistic, vision {cfg.vision}"
+
+
 def draw_hud(raw: np.ndarray, text: dict,
              viewports: list[tuple[str, tuple[int, int, int, int]]]) -> np.ndarray:
     """A copy of the frame `raw` (H, W, 3 uint8) with the text drawn on it.
 
-    text: t (s), phase, height (m above the deck, NaN or None to leave out), touchdown (its
-    time, or None), verdict (list of lines, or None). viewports: (view name, (left, top, w, h))
+    text: t (s), phase, height (m above the deck, NaN or None to leave out), sensing (the
+    `sensing_label` line, or None), touchdown (its time, or None), verdict (list of lines, or
+    None). viewports: (view name, (left, top, w, h))
     per view; with more than one, each is labelled and a line divides the first from the rest.
     """
     from PIL import Image, ImageDraw
@@ -66,6 +78,8 @@ def draw_hud(raw: np.ndarray, text: dict,
     lines = [f"t = {text['t']:6.2f} s   {text.get('phase', '')}"]
     if h_txt is not None and math.isfinite(h_txt):
         lines.append(f"height above deck {h_txt:6.2f} m")
+    if text.get("sensing"):
+        lines.append(str(text["sensing"]))
     for ln in lines:
         dr.text((x, y), ln, font=regular, fill=WHITE, **kw)
         y += step

@@ -25,7 +25,7 @@ from heli_mj.errors import ConfigError, SinkError
 from heli_mj.io.verdict import verdict_lines
 from heli_mj.io.video.cameras import VIEWS, CameraPose, camera_for, tan_half_fov_min
 from heli_mj.io.video.encoder import Encoder
-from heli_mj.io.video.overlay import draw_hud
+from heli_mj.io.video.overlay import draw_hud, sensing_label
 from heli_mj.io.video.renderer import Offscreen
 from heli_mj.sim import frames
 
@@ -44,7 +44,8 @@ class VideoSink:
                    shows the height)
       reflections  the sea's reflection pass (off by default: it doubles the cost)
       antialias    4x multisampling (off by default: on llvmpipe it costs about 1.6x)
-      overlay      time, phase, height above the deck, touchdown and verdict text
+      overlay      time, phase, height above the deck, sensing mode, touchdown and verdict
+                   text
       hold_s       after finish(result), the last frame is held this long with the verdict
       crf, preset  libx264 quality (lower crf = better) and speed
     """
@@ -221,7 +222,7 @@ class VideoSink:
         self.frame_times.append(rec.t)
         text = {
             "t": rec.t, "phase": rec.phase, "height": rec.height_above_deck,
-            "touchdown": self._touchdown_t,
+            "sensing": sensing_label(self._sim), "touchdown": self._touchdown_t,
         }
         self._last_frame, self._last_text = raw, text
         out = self._draw(raw, text)
