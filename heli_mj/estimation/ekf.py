@@ -22,7 +22,8 @@ measurement's time: a `deck` reference with `state(t) -> DeckPose` (e.g. a
 
 Latency: every filter step is kept for `buffer_s` (state, covariance and its IMU increments).
 A measurement is fused at the kept step nearest its time of validity (within half a step; its
-position prediction is shifted by v times the difference), and the steps after it are
+prediction carries the step's position by v and its attitude by the body rate over the
+difference), and the steps after it are
 re-propagated from the stored increments, so a measurement fused late gives the estimate it
 would have given on time. Each correction is gated by the chi-square test of its normalised
 innovation at `gate_probability`, and uses the Joseph form and the error reset of Sola sec. 6.3.
@@ -31,7 +32,8 @@ settles, at most `vision_iterations` times): through the camera's range to the t
 attitude error of a tenth of a radian moves the predicted tag by centimetres more than the
 linear model says, against millimetre readings.
 
-Output (`Estimate`): the thesis's 12-state x = (s, v, Theta, omega) (heli_mj.model.state)
+Output (`Estimate`, at the time `step` is given, carried from the latest IMU sample with that
+sample held): the thesis's 12-state x = (s, v, Theta, omega) (heli_mj.model.state)
 with Theta = (phi, theta, psi) ZYX from R (eq. 2.10) and omega the latest gyro sample minus
 the estimated bias, and its covariance.
 
@@ -254,7 +256,7 @@ class _Step:
 class Ekf:
     """The filter. `step(t, measurements)` at each control tick: it takes every measurement
     that arrived since the last call (IMU and the rest, in any order) and returns the
-    `Estimate` at the latest IMU sample time.
+    `Estimate` at t (carried from the latest IMU sample with that sample held).
 
     x0: the initial 12-state (thesis layout); the biases start at zero with the config's
     initial covariance. deck: the deck reference RTK, altimeter and vision need. `stats`
@@ -381,14 +383,17 @@ class Ekf:
         None to skip it."""
         cfg = self.config
         p, v, bg = x[0:3], x[3:6], x[10:13]
-        R = _rot(x[6:10])
         shift = m.t_valid - s.t
+        omega = (s.dth / s.dt if s.dt > 0 else np.zeros(3)) - bg  # the step's body rate
+        # the state carried from the kept step to the measurement's time of validity (up to
+        # half a step): ds = v dt and R Exp(omega dt) (through a camera's range to the tag, a
+        # body rate of 0.1 rad/s over 5 ms moves the tag by about the pixel noise)
+        R = _rot(_quat_mul_exp(x[6:10], omega * shift)) if shift else _rot(x[6:10])
         ps = p + v * shift
         H = np.zeros((len(m.value), NE))
         kind = m.kind
         if kind == "gnss":
             lever = np.asarray(cfg.gnss.antenna_body, dtype=float)
-            omega = (s.dth / s.dt if s.dt > 0 else np.zeros(3)) - bg
             wl = cross(omega, lever)
             h = np.concatenate([ps + R @ lever, v + R @ wl])
             H[0:3, DP], H[0:3, DV], H[0:3, DTH] = _I3, shift * _I3, -R @ _skew(lever)
@@ -524,19 +529,28 @@ class Ekf:
             self._pending = keep
             if ready:
                 self._fuse(sorted(ready, key=lambda m: m.t_valid))
-        return self.estimate()
+        return self.estimate(t)
 
-    def estimate(self) -> Estimate:
-        """The estimate at the latest IMU sample: the last kept step carried forward by the
-        IMU increments accumulated since (nominal state only; covariance of the kept step)."""
+    def estimate(self, t: float | None = None) -> Estimate:
+        """The estimate at time t (default: the latest IMU sample): the last kept step carried
+        forward by the IMU increments accumulated since, and from the latest sample to t (if
+        later) with that sample held (nominal state only; covariance of the kept step). The
+        samples of a control tick's physics steps end one step before the tick: carried to it,
+        the estimate is of the state the pilot acts on."""
         s = self._steps[-1]
         x = s.x
         if self._acc_dt > 0.0:
             x, _ = self._propagate(x, s.P, self._acc_dth, self._acc_dv, self._acc_dt, cov=False)
+        t_est = self._t_prev if self._u_prev is not None else s.t
+        if t is not None and self._u_prev is not None and t > t_est + 1e-12:
+            h = t - t_est
+            u = self._u_prev
+            x, _ = self._propagate(x, s.P, (u[0] * h, u[1] * h, u[2] * h),
+                                   (u[3] * h, u[4] * h, u[5] * h), h, cov=False)
+            t_est = t
         out = np.empty(NX)
         out[0:6] = x[0:6]
         out[EUL] = _euler(x[6:10])
         out[RATE] = np.array(self._gyro_last) - x[10:13]
-        t = self._t_prev if self._u_prev is not None else s.t
-        return Estimate(t, out, x[6:10].copy(), x[10:13].copy(), x[13:16].copy(), s.P,
+        return Estimate(t_est, out, x[6:10].copy(), x[10:13].copy(), x[13:16].copy(), s.P,
                         self.config.gyro_noise ** 2 / self._imu_dt)

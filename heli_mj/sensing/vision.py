@@ -1,7 +1,8 @@
 """A downward pinhole camera on the helicopter and an AprilTag on the pad (kind "vision"),
 `model` mode: the tag's corners are projected through the camera, perturbed by pixel noise and
-the tag's pose is solved from them with OpenCV's `solvePnPGeneric` (IPPE_SQUARE), as a
-detector's corners would be.
+the tag's pose is solved from them with OpenCV's `solvePnPGeneric` (IPPE_SQUARE), each of its
+two solutions refined by `solvePnPRefineLM` (least squares on the reprojection error), as a
+detector's corners and pose refinement would give it.
 
 Frames. Camera (OpenCV): x right, y down in the image, z along the optical axis. It looks
 along the body's +z (down) with the image's top towards the nose: camera x = body y, camera
@@ -170,22 +171,34 @@ class TagCamera(Sensor):
         uv = self.visible_corners(R_ct, t_ct)
         if uv is None:
             return None
-        n, rvecs, tvecs, rms = cv2.solvePnPGeneric(self._corners, uv + noise, self.K, None,
-                                                   flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        uv_noisy = uv + noise
+        n, rvecs, tvecs, _ = cv2.solvePnPGeneric(self._corners, uv_noisy, self.K, None,
+                                                 flags=cv2.SOLVEPNP_IPPE_SQUARE)
         if n == 0:
             return None
+        # IPPE's closed form is not the least-squares pose (under pixel noise its tilt errors
+        # are several times the bound below): refine each solution by Levenberg-Marquardt on
+        # the reprojection error, as tag detectors refine their pose, and rank them by it
+        sols = []
+        for i in range(n):
+            r, tv = cv2.solvePnPRefineLM(self._corners, uv_noisy, self.K, None,
+                                         rvecs[i].copy(), tvecs[i].copy())
+            r, tv = r.ravel(), tv.ravel()
+            res = project(self.K, self._corners @ Rotation.from_rotvec(r).as_matrix().T + tv)
+            sols.append((float(np.sum((res - uv_noisy) ** 2)), r, tv))
+        sols.sort(key=lambda s: s[0])
         sigma = self.config.pixel_noise_px
-        rvec, tvec = rvecs[0].ravel(), tvecs[0].ravel()  # the lower reprojection error
+        _, rvec, tvec = sols[0]  # the lower reprojection error
         R_best = Rotation.from_rotvec(rvec).as_matrix()
         cov = pose_covariance(self.K, R_best, tvec, self._corners, sigma)
         if n > 1:
             # IPPE's second solution (the planar pose ambiguity): widen the covariance by its
             # offset, weighted by its likelihood, w d d^T (the second moment about the chosen
-            # solution of the two-solution mixture); rms is per pixel coordinate (8 of them)
-            sse = 8.0 * np.asarray(rms, dtype=float).ravel() ** 2 / sigma ** 2
+            # solution of the two-solution mixture)
+            sse = np.array([sols[0][0], sols[1][0]]) / sigma ** 2
             w = 1.0 / (1.0 + math.exp(min(0.5 * (sse[1] - sse[0]), 700.0)))
-            R_alt = Rotation.from_rotvec(rvecs[1].ravel()).as_matrix()
-            d = np.concatenate([tvecs[1].ravel() - tvec,
+            R_alt = Rotation.from_rotvec(sols[1][1]).as_matrix()
+            d = np.concatenate([sols[1][2] - tvec,
                                 Rotation.from_matrix(R_best.T @ R_alt,
                                                      assume_valid=True).as_rotvec()])
             cov = cov + w * np.outer(d, d)
