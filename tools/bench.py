@@ -172,14 +172,12 @@ def _bare_seconds(steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def bench_landing(repeats: int = 5) -> dict:
-    """The default landing without sinks (thesis preset): wall time (median of `repeats`) and
-    `landing_physics_share` = bare `mj_step` time for as many steps as it took (measured
-    between the landings, so in the same conditions) / its wall time. The bare steps are
-    taken in the air, where a step is cheapest, so the share is a lower bound."""
-    from heli_mj.missions.landing import LandingConfig, land
+def _landing_share(cfg, repeats: int) -> tuple[float, float, float, dict]:
+    """(median wall, median bare physics, share = bare / wall, last result) of `repeats`
+    landings of `cfg` without sinks, after one warm-up landing; the bare steps (as many as
+    the landing took) are timed between the landings, so in the same conditions."""
+    from heli_mj.missions.landing import land
 
-    cfg = LandingConfig()
     land(cfg)  # warm caches (trim grid, QP structure)
     walls, bares, r = [], [], {}
     for _ in range(repeats):
@@ -188,12 +186,30 @@ def bench_landing(repeats: int = 5) -> dict:
         walls.append(time.perf_counter() - t0)
         bares.append(_bare_seconds(int(round(r["t_end"] / 0.001))))
     wall, bare = float(np.median(walls)), float(np.median(bares))
+    return wall, bare, bare / wall, r
+
+
+def bench_landing(repeats: int = 5) -> dict:
+    """The default landing without sinks (thesis preset): wall time (median of `repeats`) and
+    `landing_physics_share` = bare `mj_step` time for as many steps as it took (measured
+    between the landings, so in the same conditions) / its wall time. The bare steps are
+    taken in the air, where a step is cheapest, so the share is a lower bound.
+    `landing_physics_share_realistic`: the same for the realistic preset (sensors, EKF and
+    the pilot's observations in the loop; 3 landings)."""
+    from heli_mj.missions.landing import LandingConfig
+    from heli_mj.missions.presets import preset
+
+    cfg = LandingConfig()
+    wall, bare, share, r = _landing_share(cfg, repeats)
+    wall_r, _, share_r, r_r = _landing_share(preset("realistic"), 3)
     return {"landing_sim_s": r["t_end"], "landing_wall_s": wall,
             "landing_bare_physics_s": bare,
-            "landing_physics_share": bare / wall, "landing_physics_share_thesis": bare / wall,
+            "landing_physics_share": share, "landing_physics_share_thesis": share,
             "landing_physics_share_target": 0.33,
             "landing_realtime_factor": r["t_end"] / wall, "landing_qp_wall_s": r["qp_wall_s"],
-            "landing_control_hz": 1.0 / (0.001 * cfg.control_every)}
+            "landing_control_hz": 1.0 / (0.001 * cfg.control_every),
+            "landing_wall_s_realistic": wall_r, "landing_sim_s_realistic": r_r["t_end"],
+            "landing_physics_share_realistic": share_r}
 
 
 def bench_levers(rounds: int = 5) -> dict:
