@@ -121,3 +121,13 @@ def test_thesis_log_has_no_sensing_topics(tmp_path):
     fly_sim(cfg, sinks=[McapSink(path)])
     msgs, _ = _read(path)
     assert msgs["/state"] and not set(msgs) & set(TOPICS)
+
+
+def test_same_seed_same_sensing_log(tmp_path):
+    """Two realistic runs of the same seed write the same bytes (sensor topics included)."""
+    cfg = preset("realistic", max_time=1.5)
+    paths = [tmp_path / "a.mcap", tmp_path / "b.mcap"]
+    for p in paths:
+        fly_sim(cfg, sinks=[McapSink(p)])
+    a, b = (p.read_bytes() for p in paths)
+    assert a == b and b"/sensors/imu" in a
