@@ -302,9 +302,14 @@ class Simulation:
         ds = self.deck.state(t)
         sc.prescribe_deck(ds)  # pose and velocity at the tick, feed-forward for its steps
         x = sc.heli_state()
-        if self.perception is None:  # the truth: skids loaded at the last physics step
+        if self.perception is None:  # the truth: skids in contact at the last physics step
             sd = d.sensordata
-            obs = Observation.perfect(t, x, ds, any(sd[c] > 0.0 for c in self._skid_found))
+            loaded = False
+            for c in self._skid_found:
+                if sd[c] > 0.0:
+                    loaded = True
+                    break
+            obs = Observation.perfect(t, x, ds, loaded)
         else:
             obs = self.perception.perceive(self, t, x, ds)
         self.tick_obs = obs

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -26,7 +27,7 @@ SENSING = ("perfect", "realistic")
 NO_READINGS: Mapping[str, Any] = MappingProxyType({})  # an empty, read-only mapping
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(frozen=True, kw_only=True)
 class Observation:
     """Everything the pilot may use at time `t` (s). Every field is given (keywords only);
     `Observation.perfect(t, x, deck)` builds the perfect-sensing one.
@@ -69,11 +70,22 @@ class Observation:
     @classmethod
     def perfect(cls, t: float, x: np.ndarray, deck: DeckState,
                 weight_on_skids: bool = False) -> Observation:
-        """The observation of perfect sensing: the exact state x and deck, the exact skid
-        clearance, no covariance and no sensor readings."""
-        return cls(t=t, x=x, P=None, deck=deck, deck_prediction=None,
-                   height_above_deck=skid_clearance(x, deck), weight_on_skids=weight_on_skids,
-                   tag=None, ship=None, sensing="perfect", readings=NO_READINGS)
+        """The observation of perfect sensing: the exact state x and deck, no covariance and no
+        sensor readings; its `height_above_deck`, the exact skid clearance, is computed when
+        first read (a pilot that never reads it costs the loop nothing for it)."""
+        obs = object.__new__(_PerfectObservation)
+        obs.__dict__.update(t=t, x=x, P=None, deck=deck, deck_prediction=None,
+                            weight_on_skids=weight_on_skids, tag=None, ship=None,
+                            sensing="perfect", readings=NO_READINGS)
+        return obs
+
+
+class _PerfectObservation(Observation):
+    """`Observation.perfect`'s: the same frozen fields, the clearance computed on first read."""
+
+    @cached_property
+    def height_above_deck(self) -> float:  # noqa: D102 - Observation's field
+        return skid_clearance(self.x, self.deck)
 
 
 def skid_clearance(x: np.ndarray, ds: DeckState) -> float:
