@@ -70,7 +70,8 @@ def test_each_sensor_at_its_own_rate_and_latency(realistic_log):
                 "/sensors/altimeter": (s.altimeter.rate_hz, s.altimeter.latency_s, True),
                 "/sensors/skids": (s.skids.rate_hz, s.skids.latency_s, True),
                 "/sensors/tag": (s.camera.rate_hz, s.camera.latency_s, False),  # in view only
-                "/sensors/ship": (s.ship.rate_hz, s.ship.latency_s, True)}
+                "/sensors/ship": (sim.perception.ship_link.config.rate_hz,
+                                  sim.perception.ship_link.config.latency_s, True)}
     for topic, (rate, latency, complete) in expected.items():
         t = np.array([m["t"] for _, m in msgs[topic]])
         arrival = np.array([ns * 1e-9 for ns, _ in msgs[topic]])

@@ -48,6 +48,7 @@ from heli_mj.settings import check_settings, setting
 from heli_mj.sim.observation import Observation
 
 SENSING_MODES = ("perfect", "realistic")
+SHIP_LINK = ShipLinkConfig()  # the ship's data link of a realistic flight (its defaults)
 VISION_MODES = ("off", "model", "render")
 
 
@@ -77,8 +78,6 @@ class SensingConfig:
     # keep them open
     skids: SkidsConfig = field(default_factory=lambda: SkidsConfig(debounce_s=0.004))
     camera: VisionConfig = field(default_factory=VisionConfig)
-    ship_enabled: bool = True  # the ship's data link (the pilot's `Observation.ship`)
-    ship: ShipLinkConfig = field(default_factory=ShipLinkConfig)  # its seed: the sensors'
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -101,10 +100,12 @@ class SensingConfig:
 
 class Onboard:
     """The sensors and the EKF of one flight (see the module docstring). `scene` must have
-    been built with `SceneConfig(flight_sensors=True)`."""
+    been built with `SceneConfig(flight_sensors=True)`. `ship_link`: the ship's data link
+    (its seed is replaced by the sensors'), or None for none."""
 
     def __init__(self, cfg: SensingConfig, scene, deck, x0: np.ndarray, t0: float = 0.0,
-                 seed: int = 0, listeners=(), keep: bool = False):
+                 seed: int = 0, listeners=(), keep: bool = False,
+                 ship_link: ShipLinkConfig | None = SHIP_LINK):
         if cfg.vision == "render":
             raise ConfigError("--vision render is not wired into the loop yet; use model or off")
         from heli_mj.sim import frames  # MuJoCo's site frame -> FRD (the one boundary)
@@ -124,8 +125,8 @@ class Onboard:
             self.truth_sensors["vision"] = TagCamera(cfg.camera, s)
         # the ship's motion reference unit, radioed over the data link (read by the pilot and
         # the deck predictors, not by the helicopter's filter)
-        self.ship_link = (ShipLink(deck, dataclasses.replace(cfg.ship, seed=s), t0)
-                          if cfg.ship_enabled else None)
+        self.ship_link = (ShipLink(deck, dataclasses.replace(ship_link, seed=s), t0)
+                          if ship_link is not None else None)  # (None: no link)
         self.latest_ship = None
         # taps(t, measurements, ship messages, observation, x_true) after each tick's
         # perception, e.g. a log writer; they must not change what they are given
