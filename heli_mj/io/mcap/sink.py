@@ -3,7 +3,10 @@ same messages served live (`heli_mj.io.live.LiveServer`, passed as `live`).
 
 World frame "world" is MuJoCo's z-up world (x north, y west, z up); child frames "helicopter"
 and "deck" are the two free bodies. Numeric topics are in the thesis's frames (NED, FRD, Euler
-ZYX, SI units, rad). log_time = publish_time = simulated time in ns.
+ZYX, SI units, rad). log_time = publish_time = simulated time in ns. With realistic sensing
+(`sim.perception` an `heli_mj.estimation.onboard.Onboard`) the log also has every sensor's
+readings on /sensors/* (logged when they arrived), /estimate and /estimate_error
+(`heli_mj.io.mcap.sensing`).
 
 Messages are serialized in the simulation's thread and handed to a writer thread through a
 deque; only that thread touches the mcap Writer, so a Ctrl-C landing anywhere in the loop can
@@ -35,6 +38,7 @@ from heli_mj import __version__
 from heli_mj.errors import ConfigError, SinkError
 from heli_mj.io.mcap import camera as fcam
 from heli_mj.io.mcap import schemas as fs
+from heli_mj.io.mcap import sensing
 from heli_mj.io.mcap.scene import (
     DECK,
     HELI,
@@ -189,6 +193,7 @@ class McapSink:
         self._trail: list[np.ndarray] = []
         self._t_trail = -math.inf
         self._plan_mj: np.ndarray | None = None  # the current plan, MuJoCo world points
+        self._sensing: sensing.SensingTopics | None = None
 
     # -- Sink protocol -----------------------------------------------------------------------
     def start(self, sim) -> None:
@@ -209,12 +214,21 @@ class McapSink:
         self._camera = fcam.rendered_camera(sim)  # its images on /camera/down
         self._camera_t = None
         topics = TOPICS if self._camera is None else {**TOPICS, fcam.TOPIC: fcam.COMPRESSED_IMAGE}
+        # realistic sensing: the sensors' readings, the estimate and its error (its taps)
+        onboard = getattr(sim, "perception", None)
+        if not hasattr(onboard, "taps"):
+            onboard = None
+        if onboard is not None:
+            topics = dict(topics, **sensing.TOPICS)
         if self._live is not None:
             self._live.open(topics, meta)
         if self.path is not None:
             self._thread = _WriterThread(self.path, self.compression, self.chunk_size, meta,
                                          topics)
             self._cid = self._thread.channel_ids
+        if onboard is not None:
+            self._sensing = sensing.SensingTopics(self._put, self.rate_hz, self._ns)
+            self._sensing.start(onboard)
         sc = sim.scene
         self._geom_names = [sc.model.geom(g).name for g in sc.heli_geoms]
         self._static = [
@@ -262,6 +276,9 @@ class McapSink:
         self._finished = True
 
     def close(self) -> None:
+        if self._sensing is not None:
+            self._sensing.stop()
+            self._sensing = None
         th, live = self._thread, self._live
         if th is None and live is None:
             return
