@@ -35,8 +35,8 @@ class StepPilot(BasePilot):
     def __init__(self, u0, du, t_step):
         self.u0, self.du, self.t_step = np.asarray(u0), np.asarray(du), t_step
 
-    def command(self, t, x, deck):
-        return self.u0 + (self.du if t >= self.t_step - 1e-9 else 0.0)
+    def command(self, obs):
+        return self.u0 + (self.du if obs.t >= self.t_step - 1e-9 else 0.0)
 
 
 def _sim(pilot, air, actuators, deck=None, height=3.0):

@@ -59,6 +59,7 @@ from heli_mj.missions.scenario import DeckSpec, GustSpec
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import trim
+from heli_mj.sim.observation import Observation
 
 ACTION_MODES = ("rotor", "reference")
 OPTIONS = ("preset", "landing")
@@ -363,7 +364,7 @@ class DeckLandingEnv(gymnasium.Env):
         sim = run.sim
         t = sim.t
         if self._ahead is not None:
-            self._x_pilot = self._ahead.ahead(sim, t, self._x_true, self._ds)
+            self._x_pilot = self._ahead.ahead(sim, t, self._x_true, self._ds).x
             t_c = run.onboard.t_weight_on_skids
         else:
             self._x_pilot = self._x_true
@@ -437,16 +438,21 @@ class _PerceiveAhead:
     def __init__(self, onboard):
         self.onboard = onboard
         self._t: float | None = None
-        self._x: np.ndarray | None = None
+        self._x: Observation | None = None
 
-    def ahead(self, sim, t: float, x_true: np.ndarray, deck) -> np.ndarray:
+    def ahead(self, sim, t: float, x_true: np.ndarray, deck) -> Observation:
         if self._t != t:
             self._x = self.onboard.perceive(sim, t, x_true, deck)
             self._t = t
         return self._x
 
-    def perceive(self, sim, t: float, x_true: np.ndarray, deck) -> np.ndarray:
+    def perceive(self, sim, t: float, x_true: np.ndarray, deck) -> Observation:
         return self.ahead(sim, t, x_true, deck)
+
+    @property
+    def taps(self) -> list:
+        """The onboard sensing's taps (the MCAP's sensor topics listen there)."""
+        return self.onboard.taps
 
 
 def _preset(name: str) -> LandingConfig:

@@ -16,7 +16,8 @@ from heli_mj.missions.landing_pilot import LandingPilot
 from heli_mj.model.params import HeliParams
 from heli_mj.model.trim import trim
 from heli_mj.sim.loop import BasePilot
-from heli_mj.world.deck import DeckMotion, DeckState
+from heli_mj.sim.observation import Observation
+from heli_mj.world.deck import DeckMotion
 
 
 class RotorPilot(BasePilot):
@@ -28,7 +29,7 @@ class RotorPilot(BasePilot):
     def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float):
         self.u = trim(params).u0.astype(float)
 
-    def command(self, t: float, x: np.ndarray, deck: DeckState) -> np.ndarray:
+    def command(self, obs: Observation) -> np.ndarray:
         return self.u
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from heli_mj.missions.landing_pilot import LandingPilot
+from heli_mj.sim.observation import Observation
 
 
 class LandingPilotPolicy:
@@ -58,8 +59,9 @@ class RandomPolicy:
 
 
 def _command(pilot, t: float, x: np.ndarray, deck) -> np.ndarray:
-    """The one call of a pilot from outside the loop."""
-    return pilot.command(t, x, deck)
+    """The one call of a pilot from outside the loop: the state the environment observes and
+    the deck, as a perfect-sensing observation."""
+    return pilot.command(Observation.perfect(t, x, deck))
 
 
 def evaluate(env, policy, seeds) -> list[dict]:

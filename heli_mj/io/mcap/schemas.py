@@ -306,16 +306,21 @@ SENSOR_IMU = _reading("heli_mj.sensors.Imu", "IMU sample (gyro and accelerometer
                           "gyro": _xyz("angular rate, body FRD", "rad/s"),
                           "accel": _xyz("specific force f = R^T (a - g), body FRD (at rest "
                                         "(0, 0, -9.81))", "m/s^2")})
-SENSOR_GNSS = _reading("heli_mj.sensors.Gnss", "standalone GNSS fix of the antenna", {
+SENSOR_GNSS = _reading("heli_mj.sensors.Gnss",
+    "standalone GNSS fix of the antenna (NED world, m and m/s)", {
     "position": _ned("antenna position, NED", "m"),
     "velocity": _ned("antenna velocity, NED", "m/s")})
-SENSOR_RTK = _reading("heli_mj.sensors.Rtk", "RTK moving baseline", {
+SENSOR_RTK = _reading("heli_mj.sensors.Rtk",
+    "RTK moving baseline to the ship's antenna (NED world, m)", {
     "baseline": _ned("helicopter antenna minus ship antenna, NED", "m")})
-SENSOR_HEADING = _reading("heli_mj.sensors.Heading", "dual-antenna GNSS heading", {
+SENSOR_HEADING = _reading("heli_mj.sensors.Heading",
+    "dual-antenna GNSS heading (yaw of the NED/FRD Euler ZYX, rad)", {
     "psi": _num("yaw (ZYX), (-pi, pi] (rad)")})
-SENSOR_ALTIMETER = _reading("heli_mj.sensors.Altimeter", "downward laser altimeter", {
+SENSOR_ALTIMETER = _reading("heli_mj.sensors.Altimeter",
+    "downward laser altimeter: range along the body FRD +z beam (m)", {
     "range": _num("range along the body +z beam to the deck (m), not the height")})
-SENSOR_SKIDS = _reading("heli_mj.sensors.Skids", "debounced weight-on-skids switches", {
+SENSOR_SKIDS = _reading("heli_mj.sensors.Skids",
+    "debounced weight-on-skids switches, per skid (no units)", {
     "loaded": {"type": "object", "additionalProperties": BOOL,
                "description": "per skid: weight on it"},
     "any": BOOL})
@@ -327,7 +332,7 @@ SENSOR_TAG = _reading("heli_mj.sensors.Tag", "the pad's AprilTag seen by the dow
                           "sigma_position": _xyz("1-sigma of position, the sensor's own claim",
                                                  "m")})
 SENSOR_SHIP = _reading("heli_mj.sensors.Ship", "the ship's data link: the pad's motion from the "
-                       "ship's motion reference unit", {
+                       "ship's motion reference unit (NED world, Euler ZYX)", {
                            "position": _ned("pad position, NED", "m"),
                            "euler": EULER,
                            "velocity": _ned("pad velocity, NED", "m/s"),
@@ -346,7 +351,8 @@ ESTIMATE = _obj("heli_mj.Estimate", {
     "sigma": _SIGMAS,
     "gyro_bias": _xyz("estimated gyro bias, body FRD", "rad/s"),
     "accel_bias": _xyz("estimated accelerometer bias, body FRD", "m/s^2"),
-}, desc="The EKF's 12-state (what the pilot flies on) and its 1-sigma spreads")
+}, desc="The EKF's 12-state (what the pilot flies on) and its 1-sigma spreads: "
+        "NED world / FRD body, Euler ZYX; m, m/s, rad, rad/s")
 ESTIMATE_ERROR = _obj("heli_mj.EstimateError", {
     "t": _num("simulated time (s)"),
     "s": _ned("position estimate minus truth, NED", "m"),
@@ -356,4 +362,5 @@ ESTIMATE_ERROR = _obj("heli_mj.EstimateError", {
     "omega": _obj(None, {k: _num(f"{k} estimate minus truth (rad/s)") for k in ("p", "q", "r")}),
     "nees": _num("normalised estimation error squared of (s, v, Theta) over its covariance "
                  "(9 dof; mean 9 when consistent)"),
-}, desc="Estimation error (estimate minus truth) at the estimate's tick")
+}, desc="Estimation error (estimate minus truth) at the estimate's tick: NED world / "
+        "FRD body, Euler ZYX; m, m/s, rad, rad/s")
