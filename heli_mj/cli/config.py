@@ -20,6 +20,7 @@ def cmd_config(args) -> int:
         d["campaign"] = {**config_to_dict(sc.campaign_run),
                          **{k: v for k, v in config_to_dict(sc.campaign).items()
                             if k not in ("base", "params")}}
+        d["hover"] = {k: v for k, v in d["hover"].items() if k != "cascade"}
         d["source"] = sc.source
         emit(args, d, "")
     else:

@@ -3,21 +3,22 @@ actuators; position RMS and maximum, input usage."""
 
 from __future__ import annotations
 
-import dataclasses
-
 from heli_mj.cli.common import add_config_options, config_overrides, emit, params
 
 
 def hover_config(args):
-    """The HoverConfig of the flags: `--preset` gives the air and actuators, the air and
-    actuator flags override them."""
-    from heli_mj.missions.hover_config import HoverConfig
-    from heli_mj.missions.presets import preset
+    """The HoverConfig of `--config`, `--preset` (its air and actuators) and the flags given
+    (defaults < preset < scenario file's [hover] < flags)."""
+    from heli_mj.cli.common import scenario
 
-    base = preset(args.preset)
-    air = dataclasses.replace(base.air, **config_overrides(args, "hair_"))
-    act = dataclasses.replace(base.actuators, **config_overrides(args, "hact_"))
-    return HoverConfig(air=air, actuators=act, **config_overrides(args, "hover_"))
+    hv = config_overrides(args, "hover_")
+    air = {k: v for k, v in config_overrides(args, "hair_").items() if v is not None}
+    act = {k: v for k, v in config_overrides(args, "hact_").items() if v is not None}
+    if air:
+        hv["air"] = air
+    if act:
+        hv["actuators"] = act
+    return scenario(args, hover=hv).hover
 
 
 def cmd_hover(args) -> int:
@@ -57,9 +58,13 @@ def register(add) -> None:
 
     p = add("hover", cmd_hover, "station keeping over the pad in wind, turbulence and "
             "ground effect, through realistic actuators")
-    p.add_argument("--preset", choices=PRESETS, default="thesis",
-                   help="air and actuators of a named configuration (default thesis: still "
-                        "air, ideal actuators)")
+    p.add_argument("--config", metavar="FILE.toml",
+                   help="scenario file: its [hover] table (`heli-mj config --defaults` prints "
+                        "it); the options given here override it")
+    p.add_argument("--preset", choices=PRESETS, default=None,
+                   help="air and actuators of a named configuration (default: the scenario "
+                        "file's, else thesis: still air, ideal actuators)")
+    p.set_defaults(default_preset="thesis")
     add_config_options(p, HoverConfig, ("height", "duration", "settle_s", "seed",
                                         "deck_scale"), prefix="hover_")
     add_config_options(p, AirConfig, ("turbulence", "wind_over_deck", "wind_direction",

@@ -47,6 +47,7 @@ import numpy as np
 from heli_mj.campaign.config import BACKENDS, CampaignConfig
 from heli_mj.control.cascade import REALISTIC_CASCADE
 from heli_mj.errors import ConfigError, HeliMjError
+from heli_mj.missions.hover_config import HoverConfig
 from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.missions.presets import DEFAULT_PRESET, PRESETS, preset
 from heli_mj.missions.scenario import DeckSpec, GustSpec
@@ -161,6 +162,11 @@ TABLES = (
           "helicopter parameters (Table 2.1; FRD body axes, metres from the CG)"),
     Table("outputs", (OutputSpec,), ("land",), "the files a landing writes"),
     Table("sweep", (SweepSpec,), ("sweep",), "the 14 landings of Table 7.1"),
+    Table("hover", (HoverConfig,), ("hover",),
+          "station keeping over the pad (`heli-mj hover`); its air and actuators default to "
+          "the preset's",
+          exclude={"cascade": "the hover's cascade follows its actuators: the thesis's with "
+                              "ideal ones, the redesigned one with realistic ones"}),
     Table("campaign", (CampaignRun, CampaignConfig), ("campaign",),
           "Monte-Carlo landings: how they run and every randomization range",
           exclude={"base": "the campaign's landing is [landing]",
@@ -183,6 +189,7 @@ class Scenario:
     sweep: SweepSpec
     campaign: CampaignConfig
     campaign_run: CampaignRun
+    hover: HoverConfig = dataclasses.field(default_factory=HoverConfig)
     # the file it was read from, and the tables it sets to non-default values
     source: str | None = dataclasses.field(default=None, compare=False)
     file_tables: tuple[str, ...] = dataclasses.field(default=(), compare=False)
@@ -540,9 +547,16 @@ def load(path: str | Path | None = None, *, preset_name: str | None = None,
         outputs=layered(OutputSpec(), "outputs"), sweep=layered(SweepSpec(), "sweep"),
         campaign=layered(CampaignConfig(base=landing, params=heli), "campaign"),
         campaign_run=layered(CampaignRun(), "campaign"),
+        hover=layered(_preset_hover(name), "hover"),
         source=None if path is None else str(path))
     given = tuple(t.name for t in TABLES if file.get(t.name) and _differs(sc, t))
     return dataclasses.replace(sc, file_tables=given)
+
+
+def _preset_hover(name: str) -> HoverConfig:
+    """A station keeping in the air and through the actuators of preset `name`."""
+    cfg = preset(name)
+    return HoverConfig(air=cfg.air, actuators=cfg.actuators)
 
 
 def _table_objects(sc: Scenario, table: Table) -> list[Any]:
@@ -555,6 +569,8 @@ def _differs(sc: Scenario, table: Table) -> bool:
     if table.name == "landing":
         return sc.landing != preset(sc.preset)
     defaults = [c() for c in table.classes]
+    if table.name == "hover":
+        defaults = [_preset_hover(sc.preset)]
     objs = _table_objects(sc, table)
     if table.name == "campaign":
         defaults[1] = CampaignConfig(base=sc.landing, params=sc.helicopter)
