@@ -15,7 +15,14 @@
        main_moment  +-250 N m  reaction torque Q_M = C_M |T_M|^1.5 + D_M (sec. 2.2.2; 18.2 N m
                                at 250 N) plus the hinge torque K_beta (b, a); the controller
                                does not limit the flapping angles a, b
-       tail_force   +-300 N    T_T, which the controller does not limit -->
+       tail_force   +-300 N    T_T, which the controller does not limit
+
+     Landing gear: this file's skids are rigid (fixed to the fuselage, on a stiff contact).
+     For the compliant gear (heli_mj.sim.gear_config.GearConfig, mode "compliant"),
+     heli_mj.sim.scene moves each skid geom and its two corner sites onto its own body,
+     "<skid>_gear", on a slide joint of the same name along body z (up = compression) with a
+     spring-damper set from the static deflection, the damping ratio and the helicopter's
+     mass, and adds the joints (at rest) to the keyframes. -->
 <mujoco model="heli_mj helicopter">
   <compiler angle="radian" autolimits="true"/>
 

@@ -242,15 +242,18 @@ def given_options(args: argparse.Namespace) -> list[str]:
 
 
 def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> None:
-    """`--preset` and the sensing switches `--sensing`, `--vision` (which override the
-    preset's); `landing_config(args)` builds the LandingConfig from them."""
+    """`--preset`, the sensing switches `--sensing`, `--vision` and the gear's `--gear`,
+    `--deck-friction` (which override the preset's); `landing_config(args)` builds the
+    LandingConfig from them."""
     from heli_mj.estimation.onboard import SensingConfig
     from heli_mj.missions.presets import PRESETS
+    from heli_mj.sim.gear_config import GearConfig
 
     p.add_argument("--preset", choices=PRESETS, default=default,
                    help=f"named configuration: the thesis's assumptions, or realistic sensing "
                         f"(default {default})")
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
+    add_config_options(p, GearConfig, ("mode", "deck_friction"), prefix="gear_", unset=True)
 
 
 def landing_config(args: argparse.Namespace, **extra):
@@ -258,10 +261,12 @@ def landing_config(args: argparse.Namespace, **extra):
     from heli_mj.missions.presets import preset
 
     sense = {k: v for k, v in config_overrides(args, "sense_").items() if v is not None}
+    gear = config_overrides(args, "gear_")
     kw = config_overrides(args)
     kw.update(extra)
     return preset(getattr(args, "preset", "thesis"), sensing_mode=sense.get("mode"),
-                  vision=sense.get("vision"), **kw)
+                  vision=sense.get("vision"), gear_mode=gear.get("mode"),
+                  deck_friction=gear.get("deck_friction"), **kw)
 
 
 def config_overrides(args: argparse.Namespace, prefix: str = "cfg_") -> dict:

@@ -89,7 +89,8 @@ def fly_sim(
     sensing = cfg.sensing
     scene = Scene(params, SceneConfig(timestep=cfg.timestep,
                                       flight_sensors=sensing.realistic,
-                                      altimeter_body=sensing.altimeter.position_body))
+                                      altimeter_body=sensing.altimeter.position_body,
+                                      gear=cfg.gear))
     dt = float(scene.model.opt.timestep) * cfg.control_every
     pilot = LandingPilot(params, cfg, deck, dt)
     x0 = trim(params).x0.copy()

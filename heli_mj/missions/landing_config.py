@@ -12,6 +12,7 @@ from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.planning.config import MPCConfig
 from heli_mj.serde import config_to_dict
 from heli_mj.settings import check_settings, setting
+from heli_mj.sim.gear_config import GearConfig
 from heli_mj.sim.touchdown_config import TouchdownConfig
 
 PLANNERS = ("once", "receding")
@@ -94,6 +95,9 @@ class LandingConfig:
     judge: TouchdownConfig = field(default_factory=TouchdownConfig)
     # what the pilot knows of the state: exact (the thesis) or estimated from sensors
     sensing: SensingConfig = field(default_factory=SensingConfig)
+    # the landing gear (rigid: the scene file's skids; compliant: spring-damper skids) and the
+    # deck's friction
+    gear: GearConfig = field(default_factory=GearConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.start, tuple | list) or len(self.start) != 3:

@@ -7,6 +7,12 @@ From the scene file come geometry, contacts, actuators (with their control range
 timestep (unless `SceneConfig.timestep` overrides it) and the `hover` keyframe; from HeliParams
 come the helicopter's mass, inertia, rotor-site positions and gravity. The keyframe is the trim
 of the default parameters: with other parameters it is not re-solved.
+
+From `SceneConfig.gear` (heli_mj.sim.gear_config) come the landing gear and the deck's
+friction: the compliant gear's skid joints get their stiffness and damping from the static
+deflection, the damping ratio and the helicopter's mass; the rigid gear loses its skid joints
+(and their keyframe entries), which fixes the skids to the fuselage. The deck geom gets the
+contact priority, so its friction (`deck_friction`) is the contact's.
 """
 
 from __future__ import annotations
@@ -23,11 +29,14 @@ from heli_mj.model.dynamics import cross
 from heli_mj.model.params import HeliParams
 from heli_mj.model.rotor import rotor_wrench_floats
 from heli_mj.sim import frames
+from heli_mj.sim.gear_config import DEFAULT_DECK_FRICTION, GearConfig
 from heli_mj.world.deck import DeckState
 
 ROTOR_ACTUATORS = ("main_fx", "main_fy", "main_fz", "main_mx", "main_my", "main_mz", "tail_fy")
 SKID_GEOMS = ("skid_left", "skid_right")
 TAIL_GEOMS = ("tail_boom", "tail_rotor_disc")
+_QPOS_SIZE = {mujoco.mjtJoint.mjJNT_FREE: 7, mujoco.mjtJoint.mjJNT_BALL: 4}
+_QVEL_SIZE = {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}
 
 
 @dataclass(frozen=True)
@@ -38,6 +47,7 @@ class SceneConfig:
     assets/scene.xml: the skid contacts' solref of 4 ms needs >= 2 steps per time constant).
     A value in seconds replaces it; that is the caller's explicit choice, never a silent one.
     scene_file: a file under the assets folder.
+    gear: the landing gear (rigid or compliant) and the deck's friction.
     """
 
     timestep: float | None = None
@@ -46,6 +56,7 @@ class SceneConfig:
     # computes no sensor it does not read
     flight_sensors: bool = False
     altimeter_body: tuple[float, float, float] = (0.0, 0.0, 0.1)  # FRD (m)
+    gear: GearConfig = GearConfig()
 
     def __post_init__(self) -> None:
         t = self.timestep
@@ -76,6 +87,99 @@ def add_flight_sensors(spec: mujoco.MjSpec, altimeter_body=(0.0, 0.0, 0.1)) -> N
             sens.intprm[0] = 1  # data: the distance
 
 
+def build_gear(spec: mujoco.MjSpec, gear: GearConfig, mass: float, g: float) -> None:
+    """The landing gear of `gear` and the deck's friction, in the model's spec (see the
+    module's text). The rigid gear leaves the scene file's skids as they are. The compliant
+    gear moves each skid geom and its corner sites onto a body of its own, `<skid>_gear`,
+    whose frame is the fuselage's (at rest every point is where the rigid gear has it), on a
+    slide joint `<skid>_gear` along body z (FLU, up = compression): spring k and damper c of
+    `GearConfig`, the skid's inertia along the joint as the joint's armature, a stroke limit,
+    and a `jointpos` sensor `gear_<skid>` (appended after the scene file's sensors). The skid
+    body's own mass is negligible (1 mg); the armature has no weight and no coupling to the
+    fuselage, so with no contact the joint stays at its rest and the rotor model acts on the
+    fuselage alone (the helicopter's mass is the fuselage's). Keyframes get the joints at
+    rest."""
+    if gear.compliant:
+        old = _joint_layout(spec)
+        k, c = gear.stiffness(mass, g), gear.damping(mass, g)
+        heli = spec.body("heli")
+        for skid, corners in zip(SKID_GEOMS, _SKID_CORNERS, strict=True):
+            body = heli.add_body(name=f"{skid}_gear")
+            body.mass, body.inertia = 1e-6, [1e-9, 1e-9, 1e-9]
+            ft = spec.geom(skid).fromto
+            body.ipos = [0.5 * (ft[i] + ft[i + 3]) for i in range(3)]  # the tube's middle
+            body.explicitinertial = True
+            j = body.add_joint(name=f"{skid}_gear", type=mujoco.mjtJoint.mjJNT_SLIDE,
+                               axis=[0.0, 0.0, 1.0])
+            # linear spring and damper (the first of MuJoCo's coefficients; the rest stay 0)
+            j.stiffness = [k, *list(j.stiffness)[1:]]
+            j.damping = [c, *list(j.damping)[1:]]
+            j.armature = gear.skid_inertia_kg
+            j.range = [-gear.stroke_m, gear.stroke_m]
+            j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            _move(spec, spec.geom(skid), body.add_geom())
+            for cn in corners:
+                _move(spec, spec.site(cn), body.add_site())
+            spec.add_sensor(name=f"gear_{skid}", type=mujoco.mjtSensor.mjSENS_JOINTPOS,
+                            objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=j.name)
+        _extend_keys(spec, old)
+    deck = spec.geom("deck")
+    if gear.deck_friction != DEFAULT_DECK_FRICTION or gear.compliant:
+        deck.priority = 1  # the deck's contact parameters win over the helicopter geoms'
+        deck.friction = [gear.deck_friction, deck.friction[1], deck.friction[2]]
+
+
+# each skid's corner sites (assets/helicopter.xml)
+_SKID_CORNERS = (("skid_corner_fl", "skid_corner_rl"), ("skid_corner_fr", "skid_corner_rr"))
+_NOT_COPIED = frozenset(("alt", "classname", "compiler", "frame", "id", "info", "name",
+                         "parent", "plugin", "signature", "userdata"))
+
+
+def _move(spec: mujoco.MjSpec, src, dst) -> None:
+    """Give `dst` (a new geom or site) every attribute of `src`, then delete `src`."""
+    for attr in dir(src):
+        if attr.startswith("_") or attr in _NOT_COPIED:
+            continue
+        v = getattr(src, attr)
+        if callable(v):
+            continue
+        setattr(dst, attr, v)
+    name = src.name
+    spec.delete(src)
+    dst.name = name
+
+
+def _joint_layout(spec: mujoco.MjSpec) -> list[tuple[str, int, int]]:
+    """(name, qpos size, qvel size) of every joint in the compiled model's order (the body
+    tree depth first, each body's joints in order)."""
+    out = []
+
+    def walk(body) -> None:
+        for j in body.joints:
+            out.append((j.name, _QPOS_SIZE.get(j.type, 1), _QVEL_SIZE.get(j.type, 1)))
+        for child in body.bodies:
+            walk(child)
+
+    walk(spec.worldbody)
+    return out
+
+
+def _extend_keys(spec: mujoco.MjSpec, old: list[tuple[str, int, int]]) -> None:
+    """Keyframes written for the joints `old`: the joints added since at rest (0: the slide
+    joints' reference position)."""
+    new = _joint_layout(spec)
+    for key in spec.keys:
+        for attr, col in (("qpos", 1), ("qvel", 2)):
+            vals = list(getattr(key, attr))
+            if len(vals) != sum(o[col] for o in old):
+                continue  # not given: MuJoCo's default
+            at, parts = 0, {}
+            for o in old:
+                parts[o[0]] = vals[at:at + o[col]]
+                at += o[col]
+            setattr(key, attr, [v for n in new for v in parts.get(n[0], [0.0] * n[col])])
+
+
 @dataclass(frozen=True)
 class JudgeSensors:
     """Column indices of the touchdown judge's sensors (assets/scene.xml) in
@@ -85,7 +189,8 @@ class JudgeSensors:
     normal force of each of its C reported contacts (0 where there is none); corner_z (4,):
     the skid corners' heights above the deck plane; footprint (3,): the footprint centre in
     the deck frame (FLU); quat (4,): the helicopter's attitude relative to the deck (wxyz);
-    clear_z, clear_margin: see below."""
+    clear_z, clear_margin: see below; gear (0 or 2,): the compliant gear's joint positions
+    (each skid's compression, m), none for the rigid gear."""
 
     geom_names: tuple[str, ...]
     found: np.ndarray
@@ -97,6 +202,7 @@ class JudgeSensors:
     # collision geom: min(z - margin) bounds every helicopter geom's clearance from below
     clear_z: np.ndarray
     clear_margin: np.ndarray
+    gear: np.ndarray
 
     # the same columns as indices for a step-by-column array: slices (views, no copy) where
     # the columns are evenly spaced, which they are in assets/scene.xml
@@ -119,6 +225,10 @@ class JudgeSensors:
     @property
     def quat_ix(self):
         return _index(self.quat)
+
+    @property
+    def gear_ix(self):
+        return _index(self.gear) if len(self.gear) else None
 
     @staticmethod
     def of(m: mujoco.MjModel) -> JudgeSensors | None:
@@ -143,12 +253,15 @@ class JudgeSensors:
             disc = m.geom_size[m.geom("tail_rotor_disc").id]
         except KeyError:
             return None
+        gear = [int(m.sensor_adr[m.sensor(f"gear_{g}").id]) for g in SKID_GEOMS
+                if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"gear_{g}") >= 0]
         fp, q = adr["deck_footprint"], adr["deck_heli_quat"]
         # a skid corner is its tube's axis end less one radius: the tube is within 2 r of it
         margins = [2.0 * skid_r] * 4 + [boom_r, boom_r, float(math.hypot(disc[0], disc[1]))]
         return JudgeSensors(tuple(geoms), np.array(found), np.array(normal), np.array(corners),
                             np.arange(fp, fp + 3), np.arange(q, q + 4),
-                            np.array(corners + tails), np.array(margins))
+                            np.array(corners + tails), np.array(margins),
+                            np.array(gear, dtype=int))
 
 
 def _index(cols: np.ndarray):
@@ -190,6 +303,7 @@ class Scene:
         spec.option.gravity = [0.0, 0.0, -p.g]
         if self.config.flight_sensors:
             add_flight_sensors(spec, self.config.altimeter_body)
+        build_gear(spec, self.config.gear, p.m, p.g)
         if spec_hook is not None:  # e.g. tests adding a free box on the deck
             spec_hook(spec)
         self.model = spec.compile()
@@ -211,10 +325,20 @@ class Scene:
         self.tail_geoms = tuple(m.geom(n).id for n in TAIL_GEOMS)
         self.deck_geom = m.geom("deck").id
         self.geom_names = [m.geom(g).name for g in range(m.ngeom)]
+        # the helicopter's bodies: the fuselage and (on either gear) the skid bodies
+        self.heli_bodies = frozenset(b for b in range(m.nbody)
+                                     if m.body_rootid[b] == self.heli_body)
         self.heli_geoms = tuple(
             g for g in range(m.ngeom)
-            if m.geom_bodyid[g] == self.heli_body and m.geom_contype[g] != 0
+            if m.geom_bodyid[g] in self.heli_bodies and m.geom_contype[g] != 0
         )
+        gear = self.config.gear
+        self.gear = gear
+        # the compliant gear's joints (qpos addresses; empty for the rigid gear)
+        self.gear_qadr = tuple(int(m.jnt_qposadr[m.joint(f"{n}_gear").id])
+                               for n in SKID_GEOMS if gear.compliant)
+        self.gear_stiffness = gear.stiffness(p.m, p.g) if gear.compliant else math.inf
+        self.gear_damping = gear.damping(p.m, p.g) if gear.compliant else math.nan
         self.deck_mass = float(m.body_mass[self.deck_body])
         self.deck_inertia = np.array(m.body_inertia[self.deck_body])
         self._deck_I = tuple(self.deck_inertia.tolist())
@@ -305,6 +429,11 @@ class Scene:
         return frames.vec_to_ned(d.qpos[qa:qa + 3]), frames.quat_to_euler(d.qpos[qa + 3:qa + 7])
 
     # -- contacts ----------------------------------------------------------------
+    def gear_deflection(self) -> np.ndarray:
+        """Each skid's compression (m, > 0 pushed up into the fuselage); empty for the rigid
+        gear."""
+        return np.array([self.data.qpos[a] for a in self.gear_qadr])
+
     def heli_deck_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, float]]:
         """(helicopter geom id, contact point NED, deck-normal force N, penetration) for each
         helicopter-deck contact. Valid after mj_step2 / mj_forward."""
@@ -320,7 +449,7 @@ class Scene:
                 hg = g1
             else:
                 continue
-            if m.geom_bodyid[hg] != self.heli_body:
+            if m.geom_bodyid[hg] not in self.heli_bodies:
                 continue
             mujoco.mj_contactForce(m, d, i, f6)
             out.append((hg, frames.vec_to_ned(c.pos.copy()), float(f6[0]), float(c.dist)))

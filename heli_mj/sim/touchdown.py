@@ -49,6 +49,10 @@ deck plane, sec. 7.1):
 - normal force: the sum of the contact-frame normal forces of all helicopter-deck contacts;
   `settled_normal_force` is its mean over the last `settle_window` of the settle time (m g on
   a still deck with rotors off).
+- load factor: the peak normal force after the first contact over the weight m g
+  (`max_load_factor_g`, in g).
+- gear deflection: the compliant gear's largest skid compression after the first contact
+  (`max_gear_deflection_m`, m; 0 for the rigid gear, whose skids do not move).
 """
 
 from __future__ import annotations
@@ -83,11 +87,12 @@ class _Columns:
     corner_z: Any
     footprint_xy: Any
     quat: Any
+    gear: Any
 
     def __init__(self, s) -> None:
         for name, ix in (("found", s.found_ix), ("normal", s.normal_ix),
                          ("corner_z", s.corner_z_ix), ("footprint_xy", s.footprint_xy_ix),
-                         ("quat", s.quat_ix)):
+                         ("quat", s.quat_ix), ("gear", s.gear_ix)):
             object.__setattr__(self, name, ix)
 
 
@@ -148,6 +153,7 @@ class TouchdownJudge:
         self.max_tilt_deg = 0.0
         self.bounces = 0
         self.max_normal_force = 0.0
+        self.max_gear_deflection = 0.0
         self.normal_force = 0.0  # last step
         self.settled = False
         self._airborne = False
@@ -250,6 +256,9 @@ class TouchdownJudge:
         self._bounces(sim, t, contact)
         self.normal_force = float(f[-1])
         self.max_normal_force = max(self.max_normal_force, float(f.max()))
+        if ix.gear is not None:
+            self.max_gear_deflection = max(self.max_gear_deflection,
+                                           float(sd[:, ix.gear].max()))
         self._watch(sim, sd, contact)
         since = t - self.t_first_contact
         w = since >= c.settle_time - c.settle_window
@@ -302,8 +311,9 @@ class TouchdownJudge:
         R_pf = ds.R
         # deepest skid contact: the first material point that reached the deck
         skid_contacts = [ct for ct in sc.heli_deck_contacts() if ct[0] in self._skids]
-        _g, p, _f, _d = min(skid_contacts, key=lambda ct: ct[3])
-        v_rel = sc.point_velocity_ned(sc.heli_body, p) - sc.point_velocity_ned(sc.deck_body, p)
+        g, p, _f, _d = min(skid_contacts, key=lambda ct: ct[3])
+        body = int(sc.model.geom_bodyid[g])  # the skid's body (the fuselage, rigid gear)
+        v_rel = sc.point_velocity_ned(body, p) - sc.point_velocity_ned(sc.deck_body, p)
         # CG projected along N_pf onto the deck plane (sec. 7.1, s_e)
         pad = ds.position + R_pf @ self._target
         s_proj = s - float(n @ (s - ds.position)) * n
@@ -395,6 +405,10 @@ class TouchdownJudge:
             "crash": bool(self.crash),
             "crossed": bool(self.crossed),
             "max_normal_force": float(self.max_normal_force),
+            "max_load_factor_g": float(self.max_normal_force / self._mg),
+            "gear": self.scene.gear.mode,
+            "max_gear_deflection_m": float(self.max_gear_deflection),
+            "deck_friction": float(self.scene.gear.deck_friction),
             "settled": bool(self.settled),
             "settled_normal_force": None if settled_f is None else float(settled_f),
             "settled_force_ratio": None if settled_f is None else float(settled_f / self._mg),
