@@ -48,6 +48,8 @@ class CampaignConfig:
     gust_kinds: tuple[str, ...] = GUST_KINDS
     gust_t_d: tuple[float, float] = (0.3, 1.0)  # s, rise time (thesis: 0.3)
     gust_elevation_deg: float = 30.0  # direction within +- this of the horizontal
+    # deck friction coefficient ~ U[lo, hi] (wet 0.3 to dry 0.8); None: the base landing's
+    friction_range: tuple[float, float] | None = None
     base: LandingConfig = field(default_factory=LandingConfig)
     params: HeliParams = field(default_factory=HeliParams)
 
@@ -87,6 +89,11 @@ class CampaignConfig:
             raise bad("gust_kinds", f"choose from {', '.join(GUST_KINDS)}")
         if not (math.isfinite(self.gust_elevation_deg) and 0 <= self.gust_elevation_deg <= 90):
             raise bad("gust_elevation_deg", "must be in [0, 90]")
+        if self.friction_range is not None:
+            lo, hi = _pair(self, "friction_range")
+            if not 0 < lo <= hi <= 2:
+                raise bad("friction_range", "needs 0 < lo <= hi <= 2 (deck friction "
+                                            "coefficients, wet 0.3 to dry 0.8)")
         if self.base.planner not in PLANNERS:
             raise HeliMjError(f"planner={self.base.planner!r} is not one of {', '.join(PLANNERS)}")
 
@@ -110,11 +117,16 @@ class CampaignConfig:
 
     def hash(self) -> str:
         """First 16 hex digits of the SHA-256 of the sorted, compact JSON of `to_dict()`
-        (without the landing's sensing when it is the default, perfect state: the hash
-        campaigns written before sensing existed carry)."""
+        (without the landing's sensing when it is the default, perfect state, its gear when
+        it is the default rigid gear on today's deck friction, and the friction range when
+        there is none: the hash campaigns written before these existed carry)."""
         d = self.to_dict()
         if self.base.sensing == type(self.base.sensing)():
             d["base"].pop("sensing", None)
+        if self.base.gear == type(self.base.gear)():
+            d["base"].pop("gear", None)
+        if self.friction_range is None:
+            d.pop("friction_range", None)
         text = json.dumps(d, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 

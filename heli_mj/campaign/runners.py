@@ -49,6 +49,7 @@ def fly_row(index: int, spec: dict, config_hash: str = "") -> dict:
     feats = deck_features(inp.deck)
     g = inp.wind
     feats["gust_amplitude"] = float(g.amplitude * np.linalg.norm(g.direction)) if g else 0.0
+    feats["deck_friction"] = float(inp.cfg.gear.deck_friction)
     try:
         r = land(inp.cfg, inp.params, inp.deck, wind=inp.wind)
     except Exception as e:  # noqa: BLE001 - one broken landing must not end a campaign

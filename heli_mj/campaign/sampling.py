@@ -14,7 +14,12 @@ The randomization (all uniform; `CampaignConfig` holds every range):
   t_d in `gust_t_d`, onset t0 anywhere in the nominal landing [0, approach_s + hover_s +
   touchdown_s + window_s] of the base `LandingConfig`, and a unit direction, uniform in
   azimuth and area-uniform in elevation within +-`gust_elevation_deg` (Gust multiplies its
-  direction by the speed, so the amplitude is the wind speed).
+  direction by the speed, so the amplitude is the wind speed);
+- deck friction (with `friction_range` set): the deck's friction coefficient in
+  `friction_range`, drawn after everything else, so that the other draws of a row are those
+  of the same row without it. Without it the row's landing keeps the base's gear, and a
+  default gear is left out of the row's landing dict (as in rows written before the gear
+  existed).
 
 Row i draws from `numpy.random.default_rng(SeedSequence([seed, i]))` and a fixed number of
 draws, so a row depends only on (config, seed, i): not on N, the worker count, the backend or the
@@ -77,8 +82,16 @@ def sample_row(cfg: CampaignConfig, index: int) -> dict:
                 direction=(float(cos_el * np.cos(az)), float(cos_el * np.sin(az)), float(sin_el)))
     landing = dataclasses.replace(cfg.base, dt_pf=dt_pf, start=tuple(float(x) for x in start),
                                   seed=landing_seed)
+    if cfg.friction_range is not None:
+        lo, hi = cfg.friction_range
+        mu = float(lo + rng.random() * (hi - lo))
+        landing = dataclasses.replace(
+            landing, gear=dataclasses.replace(landing.gear, deck_friction=mu))
+    landing_dict = config_to_dict(landing)
+    if landing.gear == type(landing.gear)():
+        landing_dict.pop("gear", None)
     return {
-        "landing": config_to_dict(landing),
+        "landing": landing_dict,
         "deck": deck_spec,
         "wind": {"model": "gust", "params": config_to_dict(gust)},
         "params": config_to_dict(cfg.params),

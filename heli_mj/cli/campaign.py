@@ -61,6 +61,7 @@ def register(add) -> None:
             sea_states=args.sea_states, base=base, params=params(args),
             progress=False if args.no_progress or args.json else None,
             plot=plot_envelope, sinusoid_scale=tuple(args.deck_scale),
+            friction_range=args.friction_range,
         )
         sr, fr = s["safe"], s["success"]
         top = sorted(((v, c) for c, v in s["failures"].items() if v), reverse=True)[:4]
@@ -111,6 +112,10 @@ def register(add) -> None:
                    default=(0.2, 1.2), metavar=("LO", "HI"),
                    help="range of the eq. 6.1 amplitude multiplier (default 0.2 1.2; "
                         "1 1 = the thesis's deck)")
+    p.add_argument("--friction-range", type=list_arg("--friction-range", conv=float),
+                   default=None, metavar="LO,HI",
+                   help="deck friction coefficient drawn uniformly in LO..HI per landing (wet "
+                        "0.3 to dry 0.8; default: --deck-friction, the preset's)")
     add_config_options(p, LandingConfig, ("planner", "prediction_s", "timestep"))
     add_preset_options(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")

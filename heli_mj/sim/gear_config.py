@@ -14,6 +14,12 @@ Two gears are modelled (assets/helicopter.xml):
   helicopters (about 8 kg) visibly flex by a couple of centimetres under the helicopter's
   weight; zeta 0.4 damps the rebound within about one period. The deck contact stays stiff.
 
+Each skid's inertia along its joint (`skid_inertia_kg`, the tube's share of the gear) is
+0.1 kg: MuJoCo's Euler step integrates the joint damper implicitly, but its contact solve sees
+the damper as an explicit force, so c dt / inertia must stay below 1 (0.65 at the 1 ms step);
+with 0.05 kg a drop test's peak load moved by 14 % between a 1 ms and a 0.5 ms step, with
+0.1 kg by 0.3 %.
+
 `deck_friction` is the deck geom's sliding friction coefficient (the deck's contact
 parameters are the ones used, whatever the helicopter's geoms say): about 0.3 for a wet,
 oily deck, 0.8 for a dry non-slip deck; the default 1.0 is the scene file's.

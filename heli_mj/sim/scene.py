@@ -93,7 +93,9 @@ def build_gear(spec: mujoco.MjSpec, gear: GearConfig, mass: float, g: float) -> 
     gear moves each skid geom and its corner sites onto a body of its own, `<skid>_gear`,
     whose frame is the fuselage's (at rest every point is where the rigid gear has it), on a
     slide joint `<skid>_gear` along body z (FLU, up = compression): spring k and damper c of
-    `GearConfig`, the skid's inertia along the joint as the joint's armature, a stroke limit,
+    `GearConfig` (the thesis has no gear: a spring-damper per skid, k = m g / (2 delta),
+    c = 2 zeta sqrt(k m / 2)), the skid's inertia along the joint as the joint's armature,
+    a stroke limit,
     and a `jointpos` sensor `gear_<skid>` (appended after the scene file's sensors). The skid
     body's own mass is negligible (1 mg); the armature has no weight and no coupling to the
     fuselage, so with no contact the joint stays at its rest and the rotor model acts on the
@@ -105,9 +107,10 @@ def build_gear(spec: mujoco.MjSpec, gear: GearConfig, mass: float, g: float) -> 
         heli = spec.body("heli")
         for skid, corners in zip(SKID_GEOMS, _SKID_CORNERS, strict=True):
             body = heli.add_body(name=f"{skid}_gear")
+            # inertial frame at the body's origin: Scene.point_velocity_ned takes a body's
+            # velocity at its frame origin
             body.mass, body.inertia = 1e-6, [1e-9, 1e-9, 1e-9]
-            ft = spec.geom(skid).fromto
-            body.ipos = [0.5 * (ft[i] + ft[i + 3]) for i in range(3)]  # the tube's middle
+            body.ipos = [0.0, 0.0, 0.0]
             body.explicitinertial = True
             j = body.add_joint(name=f"{skid}_gear", type=mujoco.mjtJoint.mjJNT_SLIDE,
                                axis=[0.0, 0.0, 1.0])
