@@ -95,23 +95,25 @@ def build_gear(spec: mujoco.MjSpec, gear: GearConfig, mass: float, g: float) -> 
     slide joint `<skid>_gear` along body z (FLU, up = compression): spring k and damper c of
     `GearConfig` (the thesis has no gear: a spring-damper per skid, k = m g / (2 delta),
     c = 2 zeta sqrt(k m / 2)), the skid's inertia along the joint as the joint's armature,
-    a stroke limit,
-    and a `jointpos` sensor `gear_<skid>` (appended after the scene file's sensors). The skid
-    body's own mass is negligible (1 mg); the armature has no weight and no coupling to the
-    fuselage, so with no contact the joint stays at its rest and the rotor model acts on the
-    fuselage alone (the helicopter's mass is the fuselage's). Keyframes get the joints at
-    rest."""
+    a stroke limit, and a `jointpos` sensor `gear_<skid>` (appended after the scene file's
+    sensors). The skid body's own mass is negligible (1 mg, taken off the fuselage's); the
+    armature has no weight and no coupling to the fuselage, so with no contact the joint
+    stays at its rest and the rotor model acts on the fuselage alone. Keyframes get the
+    joints at rest."""
     if gear.compliant:
         old = _joint_layout(spec)
         k, c = gear.stiffness(mass, g), gear.damping(mass, g)
         heli = spec.body("heli")
         for skid, corners in zip(SKID_GEOMS, _SKID_CORNERS, strict=True):
             body = heli.add_body(name=f"{skid}_gear")
-            # inertial frame at the body's origin: Scene.point_velocity_ned takes a body's
-            # velocity at its frame origin
-            body.mass, body.inertia = 1e-6, [1e-9, 1e-9, 1e-9]
+            # inertial frame at the body's origin, the helicopter's CG (Scene.point_velocity_ned
+            # takes a body's velocity at its frame origin), its mass taken off the fuselage's:
+            # the helicopter's mass, CG and inertia stay HeliParams'
+            body.mass, body.inertia = _SKID_MASS, [_SKID_INERTIA] * 3
             body.ipos = [0.0, 0.0, 0.0]
             body.explicitinertial = True
+            heli.mass = heli.mass - _SKID_MASS
+            heli.inertia = [v - _SKID_INERTIA for v in heli.inertia]
             j = body.add_joint(name=f"{skid}_gear", type=mujoco.mjtJoint.mjJNT_SLIDE,
                                axis=[0.0, 0.0, 1.0])
             # linear spring and damper (the first of MuJoCo's coefficients; the rest stay 0)
@@ -132,6 +134,7 @@ def build_gear(spec: mujoco.MjSpec, gear: GearConfig, mass: float, g: float) -> 
         deck.friction = [gear.deck_friction, deck.friction[1], deck.friction[2]]
 
 
+_SKID_MASS, _SKID_INERTIA = 1e-6, 1e-9  # kg, kg m^2: negligible, but MuJoCo needs > 0
 # each skid's corner sites (assets/helicopter.xml)
 _SKID_CORNERS = (("skid_corner_fl", "skid_corner_rl"), ("skid_corner_fr", "skid_corner_rr"))
 _NOT_COPIED = frozenset(("alt", "classname", "compiler", "frame", "id", "info", "name",
