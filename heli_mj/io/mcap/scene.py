@@ -71,13 +71,14 @@ def _geom_rgba(model, g: int) -> np.ndarray:
 
 
 def body_primitives(model, body: int) -> dict[str, list]:
-    """Foxglove primitives for the visible geoms of one body, in the body's frame."""
+    """Foxglove primitives for the visible geoms of one body and the bodies it carries (the
+    compliant gear's skids, drawn where they are at rest), in the body's frame."""
     import mujoco
 
     G = mujoco.mjtGeom
     out: dict[str, list] = {"cubes": [], "spheres": [], "cylinders": []}
     for g in range(model.ngeom):
-        if model.geom_bodyid[g] != body:
+        if model.body_rootid[model.geom_bodyid[g]] != body:
             continue
         rgba = _geom_rgba(model, g)
         if rgba[3] <= 0.0:
