@@ -9,10 +9,11 @@ come the helicopter's mass, inertia, rotor-site positions and gravity. The keyfr
 of the default parameters: with other parameters it is not re-solved.
 
 From `SceneConfig.gear` (heli_mj.sim.gear_config) come the landing gear and the deck's
-friction: the compliant gear's skid joints get their stiffness and damping from the static
-deflection, the damping ratio and the helicopter's mass; the rigid gear loses its skid joints
-(and their keyframe entries), which fixes the skids to the fuselage. The deck geom gets the
-contact priority, so its friction (`deck_friction`) is the contact's.
+friction (`build_gear`): the rigid gear is the scene file's skids, untouched; the compliant
+gear puts each skid on a slide joint whose stiffness and damping come from the static
+deflection, the damping ratio and the helicopter's mass, and adds the joints to the keyframes.
+With a deck friction other than the scene file's (and on the compliant gear) the deck geom
+gets the contact priority, so that its friction is the contact's.
 """
 
 from __future__ import annotations
