@@ -27,7 +27,8 @@ from heli_mj.world.seastate import SEA_STATES
 _CAMPAIGN_OPTIONS = {"n": "n", "workers": "workers", "seed": "seed", "out": "out",
                      "backend": "backend", "ray_address": "ray_address", "max_gust": "max_gust",
                      "deck_models": "deck_models", "deck_share": "deck_share",
-                     "sea_states": "sea_states", "deck_scale": "sinusoid_scale"}
+                     "sea_states": "sea_states", "deck_scale": "sinusoid_scale",
+                     "friction_range": "friction_range"}
 
 
 def _bins_arg(s: str) -> tuple[int, int]:
@@ -129,6 +130,10 @@ def register(add) -> None:
                    default=unset, metavar=("LO", "HI"),
                    help="range of the eq. 6.1 amplitude multiplier (default 0.2 1.2; "
                         "1 1 = the thesis's deck)")
+    p.add_argument("--friction-range", type=list_arg("--friction-range", conv=float),
+                   default=None, metavar="LO,HI",
+                   help="deck friction coefficient drawn uniformly in LO..HI per landing (wet "
+                        "0.3 to dry 0.8; default: --deck-friction, the preset's)")
     add_config_options(p, LandingConfig, ("planner", "prediction_s", "timestep"))
     add_preset_options(p)
     p.add_argument("--no-progress", action="store_true", default=unset,

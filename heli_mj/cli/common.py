@@ -250,11 +250,13 @@ def given_options(args: argparse.Namespace) -> list[str]:
 
 
 def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> None:
-    """`--config FILE.toml` (a scenario file), `--preset` and the sensing switches
-    `--sensing`, `--vision` (which override the preset's); `landing_config(args)` builds the
+    """`--config FILE.toml` (a scenario file), `--preset`, the sensing switches `--sensing`,
+    `--vision`, the air and actuator switches and the gear's `--gear`, `--deck-friction`
+    (which override the preset's); `landing_config(args)` builds the
     LandingConfig from them."""
     from heli_mj.estimation.onboard import SensingConfig
     from heli_mj.missions.presets import PRESETS
+    from heli_mj.sim.gear_config import GearConfig
 
     p.add_argument("--config", metavar="FILE.toml",
                    help="scenario file: every setting of the run (`heli-mj config --defaults` "
@@ -265,6 +267,7 @@ def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> N
                         f"(default: the scenario file's, else {default})")
     p.set_defaults(default_preset=default)
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
+    add_config_options(p, GearConfig, ("mode", "deck_friction"), prefix="gear_", unset=True)
     add_air_options(p)
 
 
@@ -302,6 +305,9 @@ def scenario(args: argparse.Namespace, **tables: dict):
     act = {k: v for k, v in config_overrides(args, "act_").items() if v is not None}
     if act:
         landing["actuators"] = act
+    gear = {k: v for k, v in config_overrides(args, "gear_").items() if v is not None}
+    if gear:
+        landing["gear"] = gear
     over = {"landing": landing, "deck": config_overrides(args, "deckspec_"),
             "gust": config_overrides(args, "gustspec_")}
     for name, d in tables.items():

@@ -108,7 +108,8 @@ def build_landing(
     sensing = cfg.sensing
     scene = Scene(params, SceneConfig(timestep=cfg.timestep,
                                       flight_sensors=sensing.realistic,
-                                      altimeter_body=sensing.altimeter.position_body))
+                                      altimeter_body=sensing.altimeter.position_body,
+                                      gear=cfg.gear))
     dt = float(scene.model.opt.timestep) * cfg.control_every
     pilot = make_pilot(params, cfg, deck, dt)
     x0 = trim(params).x0.copy()

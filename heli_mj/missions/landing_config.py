@@ -13,6 +13,7 @@ from heli_mj.model.actuators import ActuatorsConfig
 from heli_mj.planning.config import MPCConfig
 from heli_mj.serde import config_to_dict
 from heli_mj.settings import check_settings, setting
+from heli_mj.sim.gear_config import GearConfig
 from heli_mj.sim.touchdown_config import TouchdownConfig
 from heli_mj.world.air_config import AirConfig
 
@@ -100,6 +101,9 @@ class LandingConfig:
     # thesis)
     air: AirConfig = field(default_factory=AirConfig)
     actuators: ActuatorsConfig = field(default_factory=ActuatorsConfig)
+    # the landing gear (rigid: the scene file's skids; compliant: spring-damper skids) and the
+    # deck's friction
+    gear: GearConfig = field(default_factory=GearConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.start, tuple | list) or len(self.start) != 3:
