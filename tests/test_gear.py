@@ -31,7 +31,7 @@ COMPLIANT = GearConfig(mode="compliant")
 class Idle(BasePilot):
     phase = "idle"
 
-    def command(self, t, x, deck):
+    def command(self, obs):
         return None
 
 
