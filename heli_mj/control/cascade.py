@@ -3,16 +3,14 @@ with reference rates from the approximate differentiator s / (1 + 0.01 s)^2."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
+from heli_mj.control import _kernels
 from heli_mj.control.attitude import THESIS_POLES, AttitudeController
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
-from heli_mj.model.dynamics import body_rates
 from heli_mj.model.params import HeliParams
 
 
@@ -79,8 +77,6 @@ class CascadeController:
         self.diff2 = (
             Differentiator(self.dt, c.diff_time_constant) if c.attitude_feedforward else None
         )
-        self._last: tuple[Any, Any, float] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
-                                              params.m * params.g)
         u0 = self.translational.u0
         self._cos_trim = float(np.cos(u0[1]) * np.cos(u0[2]))
         tr = self.translational
@@ -88,9 +84,6 @@ class CascadeController:
         self._dAd = tuple(map(tuple, self.diff.Ad.tolist()))
         self._dBd = tuple(self.diff.Bd.tolist())
         self._dCd = tuple(self.diff.Cd.tolist())
-        # preallocated work arrays of `command`
-        self._S_tr, self._u_tr = np.empty(12), np.empty(4)
-        self._S_att, self._u_att = np.empty(6), np.empty(3)
         self._u0_tr = tuple(tr.u0.tolist())
         self._L_att = np.ascontiguousarray(self.attitude.L)
         att = self.attitude
@@ -100,8 +93,21 @@ class CascadeController:
             g = att._tm_grid
             self._u0_rows = (float(g[0]), float(g[1] - g[0]),
                              [tuple(r) for r in att._u0_grid.tolist()])
-        self._z: list = []
-        self._z_of: np.ndarray | None = None
+        # the compiled tick (`_kernels.cascade_tick`): its constants, once
+        sched = self._u0_rows is not None
+        self._kc = _kernels.pack_constants(
+            self.dt, tr.integral_limit, c.tilt_compensation, self._cos_trim, c.T_M_limits,
+            tr.u0, self.diff.Ad, self.diff.Bd, self.diff.Cd, self.diff.Dd, sched,
+            self._u0_rows[0] if sched else 0.0, self._u0_rows[1] if sched else 1.0,
+            att.u0_mg)
+        self._k_grid = np.ascontiguousarray(att._u0_grid if sched else np.zeros((2, 3)))
+        self._k_Ktr = np.ascontiguousarray(self._K_tr)
+        # Differentiator.reset's steady state per unit input, for a start inside the tick
+        d = self.diff
+        self._k_zss = np.linalg.solve(np.eye(len(d.Bd)) - d.Ad, d.Bd)
+        # the last tick: rotor inputs, Theta_ref, Theta_dot_ref (`_kernels.OUT_*`)
+        self._out = np.zeros(_kernels.N_OUT)
+        self._out[2] = params.m * params.g
 
     def reset(self) -> None:
         self.translational.reset()
@@ -116,66 +122,23 @@ class CascadeController:
         vel_ref: np.ndarray,
         acc_ref: np.ndarray,
     ) -> np.ndarray:
-        """One control step. The same equations as `command_reference` (which composes the
-        controller classes' own calls), written with floats and preallocated arrays for the
-        control tick (no temporary arrays but the returned inputs); a test checks that both
-        agree."""
+        """One control step: the equations of `command_reference` (which composes the
+        controller classes' own calls) in one compiled call (`_kernels.cascade_tick`); a test
+        checks that both agree."""
         if self.diff2 is not None or not self.config.rate_reference:
             return self.command_reference(x, pos_ref, vel_ref, acc_ref)
         tr, df = self.translational, self.diff
-        xs = x.tolist()
-        p0, p1, p2 = pos_ref.tolist()
-        v0, v1, v2 = vel_ref.tolist()
-        a0, a1, a2 = acc_ref.tolist()
-        e0, e1, e2 = xs[0] - p0, xs[1] - p1, xs[2] - p2  # eq. 4.31
-        ig = tr.integral
-        i0, i1, i2 = ig.tolist()
-        if not tr.freeze_integral:
-            dt, lim = self.dt, tr.integral_limit
-            i0 = min(max(i0 + e0 * dt, -lim), lim)
-            i1 = min(max(i1 + e1 * dt, -lim), lim)
-            i2 = min(max(i2 + e2 * dt, -lim), lim)
-            ig[0], ig[1], ig[2] = i0, i1, i2
-        S = self._S_tr
-        S[:] = (i0, i1, i2, e0, e1, e2, xs[3] - v0, xs[4] - v1, xs[5] - v2, a0, a1, a2)
-        T_M, ph_r, th_r, ps_r = np.dot(self._K_tr, S, out=self._u_tr).tolist()  # eq. 4.40
-        T_M, ph_r, th_r, ps_r = (T_M + self._u0_tr[0], ph_r + self._u0_tr[1],
-                                 th_r + self._u0_tr[2], ps_r + self._u0_tr[3])
-        phi, theta = xs[6], xs[7]
-        if self.config.tilt_compensation:
-            T_M = T_M * self._cos_trim / max(math.cos(phi) * math.cos(theta), 0.5)
-        lo, hi = self.config.T_M_limits
-        T_M = min(max(T_M, lo), hi)
-        # differentiator s/(1 + T s)^2 per channel (4.3.6), its state kept as floats
-        y = (ph_r, th_r, ps_r)
-        if not df.started:
-            df.reset(np.array(y))
-            self._z = df.z.tolist()
-        elif self._z_of is not df.z:  # someone else stepped or set the differentiator
-            self._z = df.z.tolist()
-        (a00, a01), (a10, a11) = self._dAd
-        b0, b1 = self._dBd
-        c0, c1 = self._dCd
-        dd = df.Dd
-        rate = []
-        znew = []
-        for (z0, z1), yi in zip(self._z, y, strict=True):
-            rate.append(c0 * z0 + c1 * z1 + dd * yi)
-            znew.append((a00 * z0 + a01 * z1 + b0 * yi, a10 * z0 + a11 * z1 + b1 * yi))
-        self._z = znew
-        df.z[:] = znew
-        self._z_of = df.z
-        # attitude law: S = (Theta - Theta_ref, omega - Psi^-1 Theta_dot_ref) (eq. 4.20-4.22)
-        w_ref0, w_ref1, w_ref2 = body_rates(phi, theta, *rate)  # Psi^-1 of eq. 2.18
-        tau, pi = 2 * math.pi, math.pi
-        Sa = self._S_att
-        Sa[:] = ((phi - ph_r + pi) % tau - pi, (theta - th_r + pi) % tau - pi,
-                 (xs[8] - ps_r + pi) % tau - pi,
-                 xs[9] - w_ref0, xs[10] - w_ref1, xs[11] - w_ref2)
-        ua, ub, uT = np.dot(self._L_att, Sa, out=self._u_att).tolist()
-        e_a, e_b, e_T = self._equilibrium(T_M)
-        self._last = (y, rate, T_M)
-        return np.array((e_a - ua, e_b - ub, T_M, e_T - uT))
+        out = self._out
+        if not df.started:  # start the differentiator at rest on the first Theta_ref
+            _kernels.cascade_tick(x, pos_ref, vel_ref, acc_ref, tr.integral.copy(),
+                                  tr.freeze_integral, df.z.copy(), self._k_Ktr,
+                                  self._L_att, self._k_grid, self._kc, out)
+            df.z = np.outer(out[_kernels.OUT_EULER_REF:_kernels.OUT_EULER_REF + 3],
+                            self._k_zss)
+            df.started = True
+        _kernels.cascade_tick(x, pos_ref, vel_ref, acc_ref, tr.integral, tr.freeze_integral,
+                              df.z, self._k_Ktr, self._L_att, self._k_grid, self._kc, out)
+        return out[0:4].copy()
 
     def _equilibrium(self, T_M: float) -> tuple[float, float, float]:
         """`AttitudeController.equilibrium` (eq. 4.9 on its T_M grid) in floats."""
@@ -192,17 +155,17 @@ class CascadeController:
     @property
     def last_euler_ref(self) -> np.ndarray:
         """Theta_ref of the last step (rad)."""
-        return np.array(self._last[0])
+        return self._out[_kernels.OUT_EULER_REF:_kernels.OUT_EULER_REF + 3].copy()
 
     @property
     def last_euler_rate_ref(self) -> np.ndarray:
         """The differentiated Theta_ref of the last step (rad/s)."""
-        return np.array(self._last[1])
+        return self._out[_kernels.OUT_RATE_REF:_kernels.OUT_RATE_REF + 3].copy()
 
     @property
     def last_T_M(self) -> float:
         """The collective of the last step (N)."""
-        return self._last[2]
+        return float(self._out[2])
 
     def command_reference(self, x, pos_ref, vel_ref, acc_ref) -> np.ndarray:
         """The cascade composed from the controller classes (readable reference)."""
@@ -219,6 +182,8 @@ class CascadeController:
             euler_rate_ref = np.zeros(3)
         euler_acc_ref = self.diff2(euler_rate_ref) if self.diff2 is not None else None
         u_att = self.attitude(x, euler_ref, euler_rate_ref, T_M, euler_acc_ref)
-        self._last = (tuple(euler_ref.tolist()), tuple(np.asarray(euler_rate_ref).tolist()),
-                      T_M)
+        out = self._out
+        out[_kernels.OUT_EULER_REF:_kernels.OUT_EULER_REF + 3] = euler_ref
+        out[_kernels.OUT_RATE_REF:_kernels.OUT_RATE_REF + 3] = euler_rate_ref
+        out[2] = T_M
         return np.array([u_att[0], u_att[1], T_M, u_att[2]])

@@ -27,6 +27,7 @@ from heli_mj.errors import ConfigError, SimulationError, SinkError
 from heli_mj.model.dynamics import drag_force, rotation
 from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRACK
 from heli_mj.model.state import EUL, POS, VEL
+from heli_mj.sim import _kernels
 from heli_mj.sim.scene import Scene
 from heli_mj.world.deck import DeckMotion, DeckState
 from heli_mj.world.wind import Wind
@@ -216,6 +217,7 @@ class Simulation:
         self._plan = None
         self._block_obs = [o for o in self.observers if hasattr(o, "observe_block")]
         self._rec_obs = [o for o in self.observers if not hasattr(o, "observe_block")]
+        self._needs = [getattr(o, "needs_steps", None) for o in self._block_obs]
         # sinks' sampling: rate (None = every tick) and the index of the next due sample
         self._sink_rate = [_rate_of(s) for s in self.sinks]
         self._sink_next = [0] * len(self.sinks)
@@ -232,6 +234,13 @@ class Simulation:
         self._end_state = np.empty(self._state0.shape[1])
         self._end_warm = np.empty(m.nv)
         self._block: TickBlock | None = None
+        self._no_rows = TickBlock(0.0, scene.timestep, 0, _NO_ROWS)  # reused, as `_block`
+        # the tick's deck prescription, state conversion and rotor controls in compiled
+        # calls (`sim._kernels`), unless the scene's class redefines them
+        cls = type(scene)
+        self._compiled = all(getattr(cls, f) is getattr(Scene, f)
+                             for f in ("prescribe_deck", "heli_state", "apply_rotor"))
+        self._kc, self._ctrl_adr = _kernels.TickConstants.of(scene)
 
     @property
     def t(self) -> float:
@@ -241,10 +250,7 @@ class Simulation:
         """An event for the logs (used by observers such as the touchdown judge)."""
         self._pending_events.append(event)
 
-    def _take_report(self) -> None:
-        rep = self.pilot.report()
-        if rep is None:
-            return
+    def _take_report(self, rep: PilotReport) -> None:
         self._pending_events.extend(rep.events)
         if rep.plan is not None:
             self._plan = (np.asarray(rep.plan[0]), np.asarray(rep.plan[1]))
@@ -262,6 +268,31 @@ class Simulation:
         mujoco.mj_forward(sc.model, sc.data)
 
     # -- one control tick ----------------------------------------------------------------
+    def _tick_in(self, ds: DeckState) -> np.ndarray:
+        """`Scene.prescribe_deck(ds)` then `Scene.heli_state()`, in one compiled call."""
+        sc = self.scene
+        if self._compiled:
+            d = sc.data
+            x = np.empty(12)
+            _kernels.deck_and_state(ds.position, ds.euler, ds.velocity, ds.euler_rate,
+                                    ds.acceleration, ds.euler_acc, d.qpos, d.qvel,
+                                    d.xfrc_applied, self._kc, x)
+            return x
+        sc.prescribe_deck(ds)
+        return sc.heli_state()
+
+    def _tick_out(self, u: np.ndarray | None) -> None:
+        """The pilot's inputs held for the tick (`self.u`) and `Scene.apply_rotor(u)`."""
+        if u is None:
+            self.u = _ZERO4
+            self.scene.apply_rotor(None)
+            return
+        self.u = u = np.asarray(u, dtype=float)
+        if self._compiled and u.shape == (4,):
+            _kernels.rotor_ctrl(u, self.scene.data.ctrl, self._ctrl_adr, self._kc)
+        else:
+            self.scene.apply_rotor(u)
+
     def step(self, nstep: int | None = None) -> StepRecord | None:
         """One control tick of `nstep` (default `control_every`) physics steps. Returns the
         tick's record when one was built (a sink was due, an Observer listens, or something
@@ -272,16 +303,16 @@ class Simulation:
         n = self.control_every if nstep is None else int(nstep)
         t = float(d.time)
         ds = self.deck.state(t)
-        sc.prescribe_deck(ds)  # pose and velocity at the tick, feed-forward for its steps
-        x = sc.heli_state()
+        x = self._tick_in(ds)  # deck pose and velocity at the tick, feed-forward, state
         if self.perception is None:
             self.tick_x_pilot = x
         else:
             self.tick_x_pilot = self.perception.perceive(self, t, x, ds)
         u = self.pilot.command(t, self.tick_x_pilot, ds)
-        self.u = _ZERO4 if u is None else np.asarray(u, dtype=float)
-        sc.apply_rotor(u)
-        self._take_report()
+        self._tick_out(u)
+        rep = self.pilot.report()
+        if rep is not None:
+            self._take_report(rep)
         if self.wind is None:
             wind = _ZERO3
         else:  # drag held over the tick (eq. 2.24)
@@ -301,8 +332,7 @@ class Simulation:
                             or self._plan is not None or self.pilot.phase != self._last_phase
                             or self._any_sink_due(t))
         if not steps:
-            for ob in self._block_obs:
-                need = getattr(ob, "needs_steps", None)
+            for need in self._needs:
                 if need is None or need(self, n):
                     steps = True
                     break
@@ -340,7 +370,8 @@ class Simulation:
         if self._sd is None or n < 1 or not steps:
             if n > 0:
                 mujoco.mj_step(m, d, nstep=n)
-            self._block = TickBlock(t0, sc.timestep, 0, _NO_ROWS)
+            blk = self._block = self._no_rows
+            blk.t0 = t0
             return
         if n > self._ctrl.shape[1]:
             self._ctrl = np.empty((1, n, self._cvec.size))

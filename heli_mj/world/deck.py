@@ -13,6 +13,7 @@ from typing import Protocol
 
 import numpy as np
 
+from heli_mj._jit import njit
 from heli_mj.model.dynamics import body_rates, cross, rotation
 
 
@@ -107,19 +108,36 @@ class SinusoidDeck:
         return np.asarray(self.mean_position, dtype=float)
 
     def state(self, t: float) -> DeckState:
-        w = self.omega
-        ph = w * (t - self.dt_pf)
-        s, c = math.sin(ph), math.cos(ph)
-        As, Ae = self._As, self._Ae
-        return DeckState(
-            t=float(t),
-            position=self._mean + As * s,
-            euler=Ae * s,
-            velocity=As * (w * c),
-            euler_rate=Ae * (w * c),
-            acceleration=As * (-w * w * s),
-            euler_acc=Ae * (-w * w * s),
-        )
+        # eq. 6.1 and its derivatives in one compiled call; the rows of its (6, 3) result
+        # are the state's arrays
+        P = _sinusoid_rows(float(t), float(self.dt_pf), float(self.omega), self._As, self._Ae,
+                           self._mean)
+        ds = _new(DeckState)  # a frozen dataclass, filled without its per-field __init__
+        ds.__dict__.update(t=float(t), position=P[0], euler=P[1], velocity=P[2],
+                           euler_rate=P[3], acceleration=P[4], euler_acc=P[5])
+        return ds
 
     def amplitude_bound(self) -> np.ndarray:
         return self.scale * np.asarray(self.amp_position)
+
+
+_new = object.__new__
+
+
+@njit(cache=True)
+def _sinusoid_rows(t, dt_pf, w, As, Ae, mean):
+    """Eq. 6.1 at t: rows position, Euler angles, their first and second derivatives,
+    with the operations of the array form mean + A_s sin, A_s (w cos), A_s (-w w sin)."""
+    ph = w * (t - dt_pf)
+    s, c = math.sin(ph), math.cos(ph)
+    wc = w * c
+    aa = -w * w * s
+    out = np.empty((6, 3))
+    for i in range(3):
+        out[0, i] = mean[i] + As[i] * s
+        out[1, i] = Ae[i] * s
+        out[2, i] = As[i] * wc
+        out[3, i] = Ae[i] * wc
+        out[4, i] = As[i] * aa
+        out[5, i] = Ae[i] * aa
+    return out
