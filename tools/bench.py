@@ -176,27 +176,42 @@ def _bare_seconds(steps: int) -> float:
 
 
 def bench_landing(repeats: int = 5) -> dict:
-    """The default landing without sinks (thesis preset): wall time (median of `repeats`) and
-    `landing_physics_share` = bare `mj_step` time for as many steps as it took (measured
-    between the landings, so in the same conditions) / its wall time. The bare steps are
-    taken in the air, where a step is cheapest, so the share is a lower bound."""
-    from heli_mj.missions.landing import LandingConfig, land
+    """The default landing without sinks, thesis and realistic presets: wall time (median of
+    `repeats`, the presets' landings interleaved) and `landing_physics_share` = bare
+    `mj_step` time for as many steps as it took (measured between the landings, so in the
+    same conditions) / its wall time. The bare steps are taken in the air, where a step is
+    cheapest, so the share is a lower bound."""
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
 
-    cfg = LandingConfig()
-    land(cfg)  # warm caches (trim grid, QP structure)
-    walls, bares, r = [], [], {}
+    cfgs = {"thesis": preset("thesis"), "realistic": preset("realistic")}
+    for cfg in cfgs.values():
+        land(cfg)  # warm caches (trim grid, QP structure, compiled kernels)
+    walls = {k: [] for k in cfgs}
+    bares = {k: [] for k in cfgs}
+    res: dict = {}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        r = land(cfg)
-        walls.append(time.perf_counter() - t0)
-        bares.append(_bare_seconds(int(round(r["t_end"] / 0.001))))
-    wall, bare = float(np.median(walls)), float(np.median(bares))
-    return {"landing_sim_s": r["t_end"], "landing_wall_s": wall,
-            "landing_bare_physics_s": bare,
-            "landing_physics_share": bare / wall, "landing_physics_share_thesis": bare / wall,
-            "landing_physics_share_target": 0.33,
-            "landing_realtime_factor": r["t_end"] / wall, "landing_qp_wall_s": r["qp_wall_s"],
-            "landing_control_hz": 1.0 / (0.001 * cfg.control_every)}
+        for k, cfg in cfgs.items():
+            t0 = time.perf_counter()
+            res[k] = land(cfg)
+            walls[k].append(time.perf_counter() - t0)
+            bares[k].append(_bare_seconds(int(round(res[k]["t_end"] / 0.001))))
+    out: dict = {}
+    for k in cfgs:
+        wall, bare = float(np.median(walls[k])), float(np.median(bares[k]))
+        out[f"landing_physics_share_{k}"] = bare / wall
+        out[f"landing_wall_s_{k}"] = wall
+        out[f"landing_sim_s_{k}"] = res[k]["t_end"]
+    r, cfg = res["thesis"], cfgs["thesis"]
+    wall, bare = float(np.median(walls["thesis"])), float(np.median(bares["thesis"]))
+    out.update({"landing_sim_s": r["t_end"], "landing_wall_s": wall,
+                "landing_bare_physics_s": bare,
+                "landing_physics_share": bare / wall,
+                "landing_physics_share_target": 0.33,
+                "landing_physics_share_realistic_target": 0.2,
+                "landing_realtime_factor": r["t_end"] / wall, "landing_qp_wall_s": r["qp_wall_s"],
+                "landing_control_hz": 1.0 / (0.001 * cfg.control_every)})
+    return out
 
 
 def bench_levers(rounds: int = 5) -> dict:
@@ -297,6 +312,8 @@ def bench_profile() -> dict:
         _timed(scene.Scene, "prescribe_deck", b, "prescribe"),
         _timed(scene.Scene, "apply_rotor", b, "prescribe"),
         _timed(scene.Scene, "heli_state", b, "prescribe"),
+        _timed(loop.Simulation, "_tick_in", b, "prescribe"),  # the compiled forms
+        _timed(loop.Simulation, "_tick_out", b, "prescribe"),
         _timed(touchdown.TouchdownJudge, "observe_block", b, "judge"),
         _timed(touchdown.TouchdownJudge, "needs_steps", b, "judge"),
     ]
