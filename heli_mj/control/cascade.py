@@ -95,10 +95,10 @@ class CascadeController:
                              [tuple(r) for r in att._u0_grid.tolist()])
         # the compiled tick (`_kernels.cascade_tick`): its constants, once
         sched = self._u0_rows is not None
+        g0, dg = (self._u0_rows[0], self._u0_rows[1]) if self._u0_rows else (0.0, 1.0)
         self._kc = _kernels.pack_constants(
             self.dt, tr.integral_limit, c.tilt_compensation, self._cos_trim, c.T_M_limits,
-            tr.u0, self.diff.Ad, self.diff.Bd, self.diff.Cd, self.diff.Dd, sched,
-            self._u0_rows[0] if sched else 0.0, self._u0_rows[1] if sched else 1.0,
+            tr.u0, self.diff.Ad, self.diff.Bd, self.diff.Cd, self.diff.Dd, sched, g0, dg,
             att.u0_mg)
         self._k_grid = np.ascontiguousarray(att._u0_grid if sched else np.zeros((2, 3)))
         self._k_Ktr = np.ascontiguousarray(self._K_tr)
