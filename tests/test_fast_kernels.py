@@ -202,7 +202,7 @@ def test_loop_takes_other_pilots_inputs_through_the_reference_path():
     class Bad:
         phase = "bad"
 
-        def command(self, t, x, deck):
+        def command(self, obs):
             return np.zeros(3)
 
         def reference(self):
