@@ -244,6 +244,12 @@ _TD_JUDGE = {  # the touchdown judge's verdict (sec. 6.1, 7.1); null without a t
     "crossed": _typed("boolean", "the helicopter went below the deck plane before any contact "
                                  "(sec. 6.1: never cross the platform)"),
     "max_normal_force": _typed("number", "largest total contact normal force (N)"),
+    "max_load_factor_g": _typed("number", "touchdown load factor: peak total normal force after "
+                                          "first contact / (m g) (g)"),
+    "max_gear_deflection_m": _opt("number", "largest skid gear deflection (m; 0 for the rigid "
+                                            "gear)"),
+    "gear": _typed("string", "landing gear: rigid or compliant"),
+    "deck_friction": _typed("number", "deck friction coefficient (-)"),
     "settled": _typed("boolean", "resting on the skids at the end of the settle watch"),
     "settled_normal_force": _opt("number", "mean total normal force over the settle window "
                                            "(N)"),
