@@ -251,6 +251,8 @@ def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> N
                    help=f"named configuration: the thesis's assumptions, or realistic sensing "
                         f"(default {default})")
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
+    from heli_mj.missions.landing_config import DeckPredictionConfig
+    add_config_options(p, DeckPredictionConfig, ("predictor",), prefix="pred_", unset=True)
 
 
 def landing_config(args: argparse.Namespace, **extra):
@@ -258,10 +260,11 @@ def landing_config(args: argparse.Namespace, **extra):
     from heli_mj.missions.presets import preset
 
     sense = {k: v for k, v in config_overrides(args, "sense_").items() if v is not None}
+    pred = config_overrides(args, "pred_")
     kw = config_overrides(args)
     kw.update(extra)
     return preset(getattr(args, "preset", "thesis"), sensing_mode=sense.get("mode"),
-                  vision=sense.get("vision"), **kw)
+                  vision=sense.get("vision"), predictor=pred.get("predictor"), **kw)
 
 
 def config_overrides(args: argparse.Namespace, prefix: str = "cfg_") -> dict:

@@ -9,6 +9,7 @@ import time
 import numpy as np
 
 from heli_mj.errors import ConfigError
+from heli_mj.estimation.deck import DeckFeed, make_predictor
 from heli_mj.estimation.onboard import Onboard
 from heli_mj.missions.landing_config import (  # noqa: F401 - the landing's public names
     DEFAULT_PLANNER,
@@ -22,6 +23,7 @@ from heli_mj.model.geometry import SKID_BOTTOM, SKID_HALF_LENGTH, SKID_HALF_TRAC
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import check_hover, trim
+from heli_mj.sensing.ship_link import ShipLinkConfig
 from heli_mj.sim.loop import Simulation, TickBlock, run_with_sinks
 from heli_mj.sim.scene import Scene, SceneConfig
 from heli_mj.sim.touchdown import TouchdownJudge
@@ -37,6 +39,16 @@ MIN_START_CLEARANCE = 0.1  # m between the skids and the deck plane at the start
 
 def make_deck(cfg: LandingConfig) -> DeckMotion:
     return SinusoidDeck(dt_pf=cfg.dt_pf)
+
+
+def make_deck_feed(cfg: LandingConfig, deck: DeckMotion, t0: float = 0.0) -> DeckFeed:
+    """The ship data link (seeded by the landing's seed) and the configured predictor, fed from
+    `prediction.observe_s` before t0 (the oracle is the true `deck` and needs no warm-up)."""
+    pc = cfg.prediction
+    link = ShipLinkConfig(seed=int(cfg.seed))
+    predictor = make_predictor(pc.predictor, deck if pc.predictor == "oracle" else None, link)
+    observe = 0.0 if pc.predictor == "oracle" else pc.observe_s
+    return DeckFeed(deck, predictor, link, observe_s=observe, t0=t0)
 
 
 def land(
@@ -91,7 +103,8 @@ def fly_sim(
                                       flight_sensors=sensing.realistic,
                                       altimeter_body=sensing.altimeter.position_body))
     dt = float(scene.model.opt.timestep) * cfg.control_every
-    pilot = LandingPilot(params, cfg, deck, dt)
+    feed = make_deck_feed(cfg, deck, float(scene.data.time))
+    pilot = LandingPilot(params, cfg, deck, dt, predicted=feed.deck())
     x0 = trim(params).x0.copy()
     x0[POS] = deck_mean(deck) + np.asarray(cfg.start, dtype=float)
     # the pilot learns of its touchdown from the judge (perfect sensing: the thesis) or from
@@ -102,10 +115,12 @@ def fly_sim(
     judge = TouchdownJudge(scene, cfg.judge, listeners=[] if onboard else [pilot])
     watch = _WaveOffWatch(pilot)
     sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
-                     sinks=sinks, observers=[judge, watch], perception=onboard,
+                     sinks=sinks, observers=[judge, watch, feed], perception=onboard,
                      config={"landing": cfg.to_dict(), "seed": cfg.seed})
+    sim.deck_feed = feed  # for sinks that log the prediction
     sim.init_state(x0)
     wall0 = time.perf_counter()
+    feed.warm_up(float(scene.data.time))  # the observation before the run
     pilot.start(x0)
 
     def result() -> dict:
@@ -120,6 +135,8 @@ def fly_sim(
             dt_pf=cfg.dt_pf,
             start=list(cfg.start),
             t_m=pilot.t_m,
+            predictor=cfg.prediction.predictor,
+            attempts=[dict(a) for a in pilot.attempts],
             t_end=sim.t,
             stop_reason=sim.stop_reason,
             wall_s=time.perf_counter() - wall0,

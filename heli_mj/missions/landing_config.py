@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from heli_mj.control.cascade import CascadeConfig
 from heli_mj.errors import ConfigError
+from heli_mj.estimation.deck import PREDICTORS
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.planning.config import MPCConfig
 from heli_mj.serde import config_to_dict
@@ -21,6 +22,87 @@ MAX_TIMESTEP = 0.002  # s: two steps per skid-contact time constant (solref 4 ms
 # a start's CG at least this high over the deck's mean (NED z <= -1 m): the skids start 0.7 m
 # above it, clear of the deck at any phase of eq. 6.1's heave
 MIN_START_HEIGHT = 1.0
+
+
+DECISIONS = ("auto", "nominal", "uncertain")
+RETARGETS = ("auto", "on", "off")
+
+
+@dataclass(frozen=True)
+class DeckPredictionConfig:
+    """Where the pilot's future deck states come from, and how it chooses the landing moment
+    under their uncertainty (beyond the thesis, which knows the deck's motion ahead).
+
+    `predictor`: `oracle` (the true motion, zero sigma: the thesis's assumption), or `ar` /
+    `harmonic`, fed the ship data link's measurements from `observe_s` before the run.
+    `decision`: `nominal` is the thesis-era timing on the predicted deck (the most nearly
+    level deck, no limits, no go-around); `uncertain` scores the predicted tilt, body rate and
+    heave rate each plus k_sigma times its sigma, admits only moments within the deck limits
+    (|roll|, |pitch|, |heave rate| plus k_sigma sigma) and goes around when the prediction
+    fails; `auto` is nominal for the oracle and uncertain for a measured predictor."""
+
+    predictor: str = setting("oracle", "deck motion the pilot plans on: the truth (the "
+                             "thesis) or a predictor fed the ship data link", flag="--predictor",
+                             choices=PREDICTORS)
+    observe_s: float = setting(60.0, "ship data link observed this long before the run, s "
+                               "(the predictor's warm-up)", flag="--observe", lo=0.0, hi=3600.0)
+    decision: str = setting("auto", "landing moment: nominal (most level predicted deck), "
+                            "uncertain (score + k sigma, deck limits, go-around), auto "
+                            "(nominal for the oracle)", choices=DECISIONS)
+    k_sigma: float = setting(2.0, "uncertain decision: sigmas added to each predicted "
+                             "quantity", flag="--k-sigma", lo=0.0, hi=10.0)
+    # deck limits in the spirit of STANAG 4154 / a landing period designator; applied to the
+    # predicted motion at t_m plus k_sigma sigma
+    max_roll_deg: float = setting(2.5, "deck limit: roll at touchdown, deg", lo=0.0, hi=45.0,
+                                  open_lo=True)
+    max_pitch_deg: float = setting(1.5, "deck limit: pitch at touchdown, deg", lo=0.0, hi=45.0,
+                                   open_lo=True)
+    max_heave_rate: float = setting(1.0, "deck limit: heave rate at touchdown, m/s", lo=0.0,
+                                    hi=10.0, open_lo=True)
+    max_sigma_tilt_deg: float = setting(1.0, "sigma of the deck's roll or pitch at t_m above "
+                                        "which the moment is not taken, deg", lo=0.0, hi=45.0,
+                                        open_lo=True)
+    max_sigma_heave: float = setting(0.25, "sigma of the deck's heave at t_m above which the "
+                                     "moment is not taken, m", lo=0.0, hi=10.0, open_lo=True)
+    heave_weight: float = setting(0.1, "uncertain score: rad of tilt per m/s of heave rate",
+                                  lo=0.0, hi=10.0)
+    monitor_s: float = setting(3.0, "go around if the measured deck departs from the "
+                               "prediction in the last seconds before t_m, s", lo=0.0, hi=30.0)
+    commit_s: float = setting(0.7, "... except in the last seconds, when the landing is "
+                              "committed, s", lo=0.0, hi=30.0)
+    depart_k: float = setting(3.0, "departure: measured minus predicted beyond this many "
+                              "sigmas (prediction and link noise) plus the floors", lo=0.0,
+                              hi=20.0, open_lo=True)
+    depart_heave_m: float = setting(0.05, "departure floor, heave, m", lo=0.0, hi=10.0)
+    depart_angle_deg: float = setting(0.5, "departure floor, roll and pitch, deg", lo=0.0,
+                                      hi=45.0)
+    attempts: int = setting(3, "touchdown attempts (go-arounds + 1) before waving off",
+                            flag="--attempts", lo=1, hi=20)
+    recheck_s: float = setting(0.5, "uncertain decision: hovering, look for a landing moment "
+                               "this often, s", lo=0.0, hi=10.0, open_lo=True)
+    retarget: str = setting("auto", "receding planner: re-choose t_m from each new "
+                            "prediction (auto: for a measured predictor)", choices=RETARGETS)
+    retarget_s: float = setting(1.0, "retargeting: t_m moves at most this far per replan, s",
+                                lo=0.0, hi=10.0)
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+        if self.commit_s > self.monitor_s:
+            raise ConfigError(f"DeckPredictionConfig.commit_s={self.commit_s!r} must be <= "
+                              f"monitor_s={self.monitor_s!r}")
+
+    @property
+    def uncertain(self) -> bool:
+        """True if the landing moment is chosen under uncertainty (see `decision`)."""
+        if self.decision == "auto":
+            return self.predictor != "oracle"
+        return self.decision == "uncertain"
+
+    @property
+    def retargeting(self) -> bool:
+        if self.retarget == "auto":
+            return self.predictor != "oracle"
+        return self.retarget == "on"
 
 
 @dataclass(frozen=True)
@@ -94,6 +176,8 @@ class LandingConfig:
     judge: TouchdownConfig = field(default_factory=TouchdownConfig)
     # what the pilot knows of the state: exact (the thesis) or estimated from sensors
     sensing: SensingConfig = field(default_factory=SensingConfig)
+    # where future deck states come from, and the landing moment under their uncertainty
+    prediction: DeckPredictionConfig = field(default_factory=DeckPredictionConfig)
 
     def __post_init__(self) -> None:
         if not isinstance(self.start, tuple | list) or len(self.start) != 3:

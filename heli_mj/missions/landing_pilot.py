@@ -1,6 +1,13 @@
 """The landing pilot: the phase machine of thesis 6.2.3 (approach -> hover -> touchdown ->
 settle, or a wave-off) feeding the cascade with MPC references. Never touches the simulation:
-it returns rotor inputs and reports events and plans through `report()`."""
+it returns rotor inputs and reports events and plans through `report()`.
+
+Every future deck state it uses (touchdown timing, plans, replans) comes from a deck
+predictor (`heli_mj.estimation.deck.PredictedDeck`); the oracle predictor is the thesis's
+known deck motion. Under a measured predictor the landing moment is chosen under uncertainty
+(`DeckPredictionConfig.uncertain`): a quiescence score with k sigma, deck limits, and a
+go-around (climb back to the hover point, wait for the next quiescent period, try again) when
+the prediction turns out wrong."""
 
 from __future__ import annotations
 
@@ -9,6 +16,8 @@ import time
 import numpy as np
 
 from heli_mj.control.cascade import CascadeController
+from heli_mj.estimation.deck import DeckPrediction, PredictedDeck
+from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.missions.free_flight import TrajectoryPilot
 from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.model.params import HeliParams
@@ -23,10 +32,22 @@ class LandingPilot(BasePilot):
     """Phase machine of 6.2.3 feeding the cascade with MPC references. It talks to the loop
     only through `report()` (events, adopted plans, the end of a waved-off run)."""
 
-    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float):
+    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float,
+                 predicted: PredictedDeck | None = None):
+        """`deck` gives only the deck's mean position (where the hover point is); every future
+        deck state comes from `predicted` (default: the oracle on `deck`)."""
         self.params = params
         self.cfg = cfg
-        self.deck = deck
+        self.pcfg = cfg.prediction
+        # the pilot's deck: the predictor (the true motion only through the oracle)
+        self.deck = predicted if predicted is not None else PredictedDeck(OraclePredictor(deck))
+        self.uncertain = self.pcfg.uncertain
+        self.attempts: list[dict] = []  # each go-around: {"t", "reason"}
+        self._committed: DeckPrediction | None = None  # the prediction t_m was chosen on
+        self._next_look = -np.inf  # uncertain timing: when to look for a moment again
+        self._next_check = -np.inf  # touchdown phase: when to check the prediction again
+        self._hover_since: float | None = None
+        self.wait_reason = ""  # why the hovering helicopter does not descend yet
         self.dt = dt
         self.cascade = CascadeController(params, dt, cfg.cascade)
         self.planner = TrajectoryPlanner(params, cfg.mpc)
@@ -50,6 +71,10 @@ class LandingPilot(BasePilot):
         self._u_at_touchdown = None
         self.stop_at = np.inf
         self.hover_point = _deck_mean(deck) + np.array([0.0, 0.0, -cfg.hover_height])
+
+    @property
+    def predictor_ready(self) -> bool:
+        return self.deck.ready
 
     # -- planning ---------------------------------------------------------------------
     def _adopt(self, plan: Plan, t: float, continuous: bool = False) -> None:
@@ -111,9 +136,9 @@ class LandingPilot(BasePilot):
         """Touchdown horizon: touchdown_s, shortened to fit the deck prediction."""
         return min(self.cfg.touchdown_s, self.cfg.prediction_s - 0.02)
 
-    def _quiet_score(self, tk: float) -> tuple[float, float]:
+    def _quiet_score(self, tk: float, deck: DeckMotion | None = None) -> tuple[float, float]:
         """(tilt of the predicted deck normal from the vertical (rad), tilt + 0.05 |omega|)."""
-        ds = self.deck.state(float(tk))
+        ds = (self.deck if deck is None else deck).state(float(tk))
         tilt = float(np.arccos(np.clip(-ds.normal_up[2], -1.0, 1.0)))
         return tilt, tilt + 0.05 * float(np.linalg.norm(ds.omega_world))
 
@@ -125,32 +150,206 @@ class LandingPilot(BasePilot):
         term) within [t + touchdown_s, t + touchdown_s + window_s]. With a shorter prediction
         the window does not fit: the helicopter holds the hover until the deck predicted one
         horizon ahead is at a quiet minimum (tilt below `quiet_tilt_deg` and no longer falling),
-        or until `max_wait_s` has passed."""
+        or until `max_wait_s` has passed. Under uncertainty (`DeckPredictionConfig.uncertain`)
+        see `_choose_uncertain`. None while the predictor is still warming up."""
         cfg = self.cfg
         H = self._horizon()
         t_lo = t + H
+        if not self.deck.ready:
+            self.wait_reason = "deck predictor warming up"
+            return None
+        if self.uncertain:
+            return self._choose_uncertain(t)
         if cfg.timing == "fixed":
             return t_lo
         if cfg.prediction_s - H >= cfg.window_s - 1e-9:
             ts = np.arange(t_lo, t_lo + cfg.window_s, 0.01)
-            score = [self._quiet_score(tk)[1] for tk in ts]
+            deck = self.deck.forecast(ts)
+            score = [self._quiet_score(tk, deck)[1] for tk in ts]
             return float(ts[int(np.argmin(score))])
         if t - self.t_touchdown_plan >= cfg.max_wait_s:
             return t_lo
-        tilt, s0 = self._quiet_score(t_lo)
-        _, s1 = self._quiet_score(min(t_lo + 0.01, t + cfg.prediction_s))
+        t1 = min(t_lo + 0.01, t + cfg.prediction_s)
+        deck = self.deck.forecast([t_lo, t1])
+        tilt, s0 = self._quiet_score(t_lo, deck)
+        _, s1 = self._quiet_score(t1, deck)
         if tilt <= np.radians(cfg.quiet_tilt_deg) and s1 >= s0:
             return t_lo
         return None
+
+    # -- the landing moment under uncertainty -------------------------------------------
+    def _assess(self, pred: DeckPrediction) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """Score (rad, lower is quieter) and admissibility of each predicted time, and for
+        each inadmissible one the first limit it breaks.
+
+        Score: the tilt of the deck with roll and pitch each moved k sigma away from level,
+        plus 0.05 x (|omega| + k sigma) and heave_weight x (|heave rate| + k sigma): the
+        quiescent timing's score on the pessimistic deck (an energy-index-like measure).
+        Admissible: |roll|, |pitch| and |heave rate|, each plus k sigma, within the deck
+        limits, and the sigmas of roll, pitch and heave within their caps."""
+        pc = self.pcfg
+        k = pc.k_sigma
+        phi, theta = np.abs(pred.euler[:, 0]), np.abs(pred.euler[:, 1])
+        s_phi, s_theta = pred.euler_std[:, 0], pred.euler_std[:, 1]
+        phi_u, theta_u = phi + k * s_phi, theta + k * s_theta
+        tilt_u = np.arccos(np.clip(np.cos(phi_u) * np.cos(theta_u), -1.0, 1.0))
+        omega = np.linalg.norm(pred.omega_body, axis=1)
+        s_omega = np.linalg.norm(pred.euler_rate_std, axis=1)
+        hdot = np.abs(pred.velocity[:, 2])
+        s_hdot = pred.velocity_std[:, 2]
+        hdot_u = hdot + k * s_hdot
+        score = tilt_u + 0.05 * (omega + k * s_omega) + pc.heave_weight * hdot_u
+        checks = (
+            (np.degrees(phi_u), pc.max_roll_deg, "roll {:.2f} deg > {:g}"),
+            (np.degrees(theta_u), pc.max_pitch_deg, "pitch {:.2f} deg > {:g}"),
+            (hdot_u, pc.max_heave_rate, "heave rate {:.2f} m/s > {:g}"),
+            (np.degrees(np.maximum(s_phi, s_theta)), pc.max_sigma_tilt_deg,
+             "sigma of roll/pitch {:.2f} deg > {:g}"),
+            (pred.position_std[:, 2], pc.max_sigma_heave, "sigma of heave {:.2f} m > {:g}"),
+        )
+        ok = np.ones(len(pred), dtype=bool)
+        why = [""] * len(pred)
+        for val, lim, fmt in checks:
+            bad = ~(val <= lim)
+            for i in np.flatnonzero(bad & ok):
+                why[i] = fmt.format(float(val[i]), lim)
+            ok &= ~bad
+        return score, ok, why
+
+    def _choose_uncertain(self, t: float) -> float | None:
+        """The admissible predicted moment with the lowest score (`_assess`) within the
+        window after the earliest touchdown, taken only once it is within `recheck_s` of that
+        earliest time (until then the hover goes on and a fresher prediction decides); None
+        (keep hovering) when no moment is admissible. Looks again every `recheck_s`."""
+        cfg, pc = self.cfg, self.pcfg
+        if t < self._next_look - 1e-9:
+            return None
+        self._next_look = t + pc.recheck_s
+        if self._hover_since is None:
+            self._hover_since = t
+        H = self._horizon()
+        t_lo = t + H
+        span = max(min(cfg.window_s, cfg.prediction_s - H), 0.0)
+        ts = t_lo + np.arange(0.0, span + 1e-9, 0.02)
+        pred = self.deck.predict(ts)
+        score, ok, why = self._assess(pred)
+        if not ok.any():
+            self.wait_reason = f"no moment within the deck limits ({why[0]} at the earliest)"
+            return None
+        i = int(np.flatnonzero(ok)[np.argmin(score[ok])])
+        if ts[i] - t_lo > pc.recheck_s + 1e-9:
+            self.wait_reason = f"next quiescent moment predicted at {ts[i]:.2f} s"
+            return None
+        self._committed = pred
+        return float(ts[i])
+
+    def _check_prediction(self, t: float, x: np.ndarray) -> bool:
+        """In the touchdown phase, between `monitor_s` and `commit_s` before t_m: go around
+        (True) if the measured deck departs from the prediction t_m was chosen on, or the
+        newest prediction puts the deck at t_m beyond the limits (after retargeting tried)."""
+        pc = self.pcfg
+        if self.t_m is None or not self.uncertain or self.phase != "touchdown":
+            return False
+        if t < self._next_check - 1e-9:
+            return False
+        self._next_check = t + 0.1
+        to_go = self.t_m - t
+        if to_go > pc.monitor_s + 1e-9 or to_go < pc.commit_s - 1e-9:
+            return False
+        reason = self._departure(t)
+        if not reason:
+            pred = self.deck.predict(np.array([self.t_m]))
+            _, ok, why = self._assess(pred)
+            if not ok[0]:
+                reason = f"deck at t_m now predicted beyond the limits: {why[0]}"
+        if reason:
+            self._go_around(t, x, reason)
+            return True
+        return False
+
+    def _departure(self, t: float) -> str:
+        """Why the measured deck of the last 0.4 s departs from the committed prediction
+        (heave, roll or pitch: the mean measured minus predicted error beyond depart_k sigmas
+        of the prediction and the averaged link noise, plus a floor), or ''."""
+        pc = self.pcfg
+        com = self._committed
+        latest = self.deck.latest
+        if com is None or latest is None:
+            return ""
+        msgs = self.deck.recent(latest.t_valid - 0.4)
+        if not msgs:
+            return ""
+        tv = np.array([m.t_valid for m in msgs])
+        if tv[0] < com.times[0] - 1.0:  # the committed prediction does not cover them
+            return ""
+        meas = np.array([[m.position[2], m.euler[0], m.euler[1]] for m in msgs]).mean(axis=0)
+        pose = np.column_stack([com.position[:, 2], com.euler[:, 0], com.euler[:, 1]])
+        std = np.column_stack([com.position_std[:, 2], com.euler_std[:, 0],
+                               com.euler_std[:, 1]])
+        pred = np.array([np.interp(tv, com.times, pose[:, j]).mean() for j in range(3)])
+        sig = np.array([np.interp(tv, com.times, std[:, j]).mean() for j in range(3)])
+        link = self.deck.feed.link_config if self.deck.feed is not None else None
+        noise = (np.array([link.position_std_m[2], link.euler_std_rad[0],
+                           link.euler_std_rad[1]]) if link is not None else np.zeros(3))
+        floor = np.array([pc.depart_heave_m, np.radians(pc.depart_angle_deg),
+                          np.radians(pc.depart_angle_deg)])
+        lim = pc.depart_k * np.sqrt(sig**2 + noise**2 / len(msgs)) + floor
+        err = meas - pred
+        for j, (name, unit, f) in enumerate((("heave", "m", 1.0), ("roll", "deg", 180 / np.pi),
+                                             ("pitch", "deg", 180 / np.pi))):
+            if abs(err[j]) > lim[j]:
+                return (f"measured deck departs from the prediction: {name} off by "
+                        f"{f * err[j]:+.2f} {unit} (allowed {f * lim[j]:.2f})")
+        return ""
+
+    def _go_around(self, t: float, x: np.ndarray, reason: str) -> None:
+        """Abort this touchdown: climb back to the hover point and wait for the next quiescent
+        period; after `attempts` touchdown attempts, wave off."""
+        self.attempts.append({"t": float(t), "reason": reason})
+        n = len(self.attempts)
+        self._emit(f"go-around {n}: {reason}")
+        self.t_m = None
+        self._committed = None
+        self._next_replan = np.inf
+        self._hover_since = None
+        self._next_look = -np.inf
+        if n >= self.pcfg.attempts:
+            self._wave_off(t, f"{n} touchdown attempts aborted; last: {reason}")
+            return
+        target = self.planner.hover_state(self.hover_point, psi=0.0)
+        plan = self._solve(self.planner.approach, np.asarray(x, dtype=float), t,
+                           self.cfg.approach_s, target)
+        if not plan.ok:
+            self._wave_off(t, f"go-around infeasible: {plan.reason}")
+            return
+        self.phase = "approach"
+        self._adopt(plan, t)
+        self.t_touchdown_plan = plan.t_end + self.cfg.hover_s
+        self._emit("go-around planned")
+
+    def _out_of_time(self, t: float, t_m: float) -> bool:
+        """Uncertain timing: no time left in the run for a touchdown at t_m and its watch."""
+        return self.uncertain and t_m + 3.5 > self.cfg.max_time
 
     def _begin_touchdown(self, t: float, x: np.ndarray) -> None:
         Ts = self.cfg.mpc.Ts
         t_m = self.choose_touchdown_time(t)
         if t_m is None:  # keep hovering; look again at the next control step
+            if self.uncertain:
+                since = self._hover_since if self._hover_since is not None else t
+                if t - since >= self.cfg.max_wait_s or self._out_of_time(
+                        t, t + self._horizon()):
+                    self._wave_off(t, f"no landing moment after hovering {t - since:.1f} s: "
+                                      f"{self.wait_reason}")
+            return
+        if self._out_of_time(t, t_m):
+            self._wave_off(t, f"no time left in the run for a touchdown at {t_m:.2f} s")
             return
         m = int(np.floor((t_m - t) / Ts + 1e-9))
         t0 = t_m - m * Ts
-        plan = self._solve(plan_touchdown, self.planner, x, t0, self.deck,
+        # the plan's samples, and those of plan_touchdown's retries (up to 3 s later)
+        deck = self.deck.forecast(t0 + Ts * np.arange(m + 1 + int(round(3.0 / Ts))))
+        plan = self._solve(plan_touchdown, self.planner, x, t0, deck,
                            horizon_s=m * Ts)
         if not plan.ok:
             self._wave_off(t, plan.reason)
@@ -158,10 +357,32 @@ class LandingPilot(BasePilot):
         self.phase = "touchdown"
         self._adopt(plan, t)
         self.t_m = plan.t_end
+        self._hover_since = None
         self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
         self._emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
 
+    def _retarget(self, t: float) -> None:
+        """Receding retargeting: re-choose t_m within `retarget_s` of the current one from the
+        newest prediction, moving it only for a clearly better (0.005 rad) admissible moment."""
+        pc = self.pcfg
+        if self.t_m is None or not pc.retargeting or not self.uncertain:
+            return
+        lo = max(self.t_m - pc.retarget_s, t + self.cfg.replan_stop_s + self.cfg.mpc.Ts)
+        hi = self.t_m + pc.retarget_s
+        if hi <= lo:
+            return
+        ts = np.concatenate([[self.t_m], np.arange(lo, hi + 1e-9, 0.02)])
+        pred = self.deck.predict(ts)
+        score, ok, _ = self._assess(pred)
+        if not ok[1:].any():
+            return
+        cand = np.flatnonzero(ok[1:]) + 1
+        i = int(cand[np.argmin(score[cand])])
+        if not ok[0] or score[i] < score[0] - 0.005:
+            self.t_m = float(ts[i])
+
     def _replan(self, t: float, x: np.ndarray) -> None:
+        self._retarget(t)
         remaining = self.t_m - t
         m = int(round(remaining / self.cfg.mpc.Ts))
         if m * self.cfg.mpc.Ts < self.cfg.replan_stop_s:
@@ -169,7 +390,8 @@ class LandingPilot(BasePilot):
             return
         # replan on the sample grid of the fixed landing time t_m
         t0 = self.t_m - m * self.cfg.mpc.Ts
-        target = self.planner.touchdown_target(self.deck, self.t_m)
+        deck = self.deck.forecast(t0 + self.cfg.mpc.Ts * np.arange(m + 1))
+        target = self.planner.touchdown_target(deck, self.t_m)
         x0 = np.asarray(x, dtype=float).copy()
         # the plan starts at t0, the control tick that measured x is up to one tick later:
         # carry the position back along the measured velocity (ds = v dt)
@@ -181,7 +403,7 @@ class LandingPilot(BasePilot):
             planned = np.array([np.interp(t0, self.plan.t, self.plan.x[:, i])
                                 for i in range(6, 12)])
             x0[ATTITUDE] = planned
-        plan = self._solve(self.planner.solve, x0, t0, m, target, deck=self.deck,
+        plan = self._solve(self.planner.solve, x0, t0, m, target, deck=deck,
                            geometric=True, warm=self.plan)
         if plan.ok:
             self._adopt(plan, t, continuous=self.cfg.replan_continuous)
@@ -212,7 +434,8 @@ class LandingPilot(BasePilot):
                 self.phase = "hover"
         if self.phase == "hover" and t >= self.t_touchdown_plan - 1e-9:
             self._begin_touchdown(t, x)
-        elif self.phase == "touchdown" and cfg.planner == "receding" and t >= self._next_replan:
+        elif self.phase == "touchdown" and not self._check_prediction(t, x) \
+                and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
         return self._track.command(t, x, deck)
 

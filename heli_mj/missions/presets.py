@@ -14,23 +14,29 @@ import dataclasses
 
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
-from heli_mj.missions.landing_config import LandingConfig
+from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
 
 PRESETS = ("thesis", "realistic")
+REALISTIC_PREDICTOR = "oracle"  # the deck predictor of the realistic preset
 DEFAULT_PRESET = "thesis"
 
 
 def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     """The named configuration, with `overrides` (LandingConfig fields; `sensing_mode` and
-    `vision` set the sensing switches) applied on top."""
+    `vision` set the sensing switches, `predictor` the deck predictor) applied on top."""
     if name not in PRESETS:
         raise ConfigError(f"preset {name!r} is not one of {', '.join(PRESETS)}")
     mode = overrides.pop("sensing_mode", None)
     vision = overrides.pop("vision", None)
+    predictor = overrides.pop("predictor", None)
     sensing = overrides.pop("sensing", None) or SensingConfig(
         mode="realistic" if name == "realistic" else "perfect")
     if mode is not None:
         sensing = dataclasses.replace(sensing, mode=mode)
     if vision is not None:
         sensing = dataclasses.replace(sensing, vision=vision)
-    return LandingConfig(sensing=sensing, **overrides)
+    prediction = overrides.pop("prediction", None) or DeckPredictionConfig(
+        predictor=REALISTIC_PREDICTOR if name == "realistic" else "oracle")
+    if predictor is not None:
+        prediction = dataclasses.replace(prediction, predictor=predictor)
+    return LandingConfig(sensing=sensing, prediction=prediction, **overrides)

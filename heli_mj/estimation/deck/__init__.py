@@ -14,8 +14,8 @@ from heli_mj.estimation.deck.base import (
     DeckPrediction,
     DeckPredictor,
     NotReadyError,
-    PredictedDeck,
 )
+from heli_mj.estimation.deck.feed import DeckFeed, DeckForecast, PredictedDeck
 from heli_mj.sensing.ship_link import ShipLinkConfig
 from heli_mj.world.deck import DeckMotion
 
@@ -43,5 +43,5 @@ def make_predictor(name: str, deck: DeckMotion | None = None,
     raise ConfigError(f"unknown deck predictor {name!r}; choose one of {', '.join(PREDICTORS)}")
 
 
-__all__ = ["DOF_NAMES", "PREDICTORS", "DeckPrediction", "DeckPredictor", "NotReadyError",
-           "PredictedDeck", "make_predictor"]
+__all__ = ["DOF_NAMES", "PREDICTORS", "DeckFeed", "DeckForecast", "DeckPrediction",
+           "DeckPredictor", "NotReadyError", "PredictedDeck", "make_predictor"]

@@ -5,8 +5,8 @@ A predictor is fed the ship data link's messages as they arrive (`update(msg)`, 
 its time of validity) and answers, for any times, the deck states it expects then
 (`predict(times) -> DeckPrediction`). Predictions start from the newest time of validity, so the
 link's latency is part of every horizon. `ready` turns true once the warm-up is over; before
-that, `predict` raises (a pilot keeps observing). `PredictedDeck` wraps a predictor as a
-`DeckMotion`, so code that calls `deck.state(t)` today can call the predictor instead.
+that, `predict` raises (a pilot keeps observing). `feed.PredictedDeck` wraps a predictor as a
+`DeckMotion`, so code that calls `deck.state(t)` can call the predictor instead.
 
 Degrees of freedom, everywhere in this package: (x, y, z, phi, theta, psi) of the landing pad =
 (surge, sway, heave, roll, pitch, yaw), NED metres and Euler ZYX radians.
@@ -156,20 +156,6 @@ class BinnedPredictor(DeckPredictor):
     @abstractmethod
     def _on_bins_closed(self, closed: int) -> None:
         """The newest `closed` bins were closed by the last message."""
-
-
-class PredictedDeck:
-    """A `DeckMotion` whose `state(t)` is the predictor's current prediction: the drop-in for
-    the true deck wherever a pilot or planner reads future deck states."""
-
-    def __init__(self, predictor: DeckPredictor):
-        self.predictor = predictor
-
-    def state(self, t: float) -> DeckState:
-        return self.predictor.predict(np.array([float(t)])).state(0)
-
-    def states(self, times) -> list[DeckState]:
-        return self.predictor.predict(times).states()
 
 
 def as_times(times) -> np.ndarray:

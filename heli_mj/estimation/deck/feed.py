@@ -1,0 +1,155 @@
+"""The deck predictor in the loop: the ship data link sampled on the loop's clock, its messages
+fed to a predictor, and the prediction offered as a `DeckMotion` (`PredictedDeck`).
+
+`DeckFeed` is a block observer of `heli_mj.sim.loop.Simulation`: after every control tick it
+polls the link at the loop's time and hands the predictor what arrived (it needs no physics
+step's sensors, so it never makes the loop step one by one). Before the flight,
+`warm_up(t0)` feeds the record from `t0 - observe_s` to t0: the helicopter's "observe" phase
+of thesis 6.2.3, extended by an optional observation before the run (the ship's motion
+reference unit is on before the helicopter arrives).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from heli_mj.errors import ConfigError
+from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError
+from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig, ShipLinkMessage
+from heli_mj.world.deck import DeckMotion, DeckState
+
+RECENT_S = 3.0  # seconds of received messages kept for the pilot's departure check
+
+
+class DeckForecast:
+    """A frozen prediction as a `DeckMotion`: the states at the grid `pred.times` (within 1e-9
+    s) come from the prediction made when it was taken; other times are asked of the
+    predictor then, once, and remembered. Taking a new forecast after new measurements gives a
+    new object, so a planner's per-deck cache cannot serve stale states."""
+
+    def __init__(self, predictor: DeckPredictor, pred: DeckPrediction):
+        self.predictor = predictor
+        self.prediction = pred
+        self.t_valid = pred.t_valid
+        self._states: dict[float, DeckState] = {}
+        for i, tk in enumerate(pred.times.tolist()):
+            self._states[round(tk, 9)] = pred.state(i)
+
+    def state(self, t: float) -> DeckState:
+        key = round(float(t), 9)
+        s = self._states.get(key)
+        if s is None:
+            s = self.predictor.predict(np.array([float(t)])).state(0)
+            self._states[key] = s
+        return s
+
+
+class PredictedDeck:
+    """A `DeckMotion` whose `state(t)` is the predictor's current prediction: the drop-in for
+    the true deck wherever a pilot or planner reads future deck states. `sigma(t)` is the
+    predicted standard deviation of the six degrees of freedom (x, y, z, phi, theta, psi);
+    `forecast(times)` a frozen prediction for a planner (the oracle's is the true deck
+    itself); `latest` and `recent` the measurements received so far (from a `DeckFeed`)."""
+
+    def __init__(self, predictor: DeckPredictor, feed: DeckFeed | None = None):
+        self.predictor = predictor
+        self.feed = feed
+        truth = getattr(predictor, "deck", None)
+        self.is_oracle = predictor.name == "oracle" and truth is not None
+        self.mean_position = getattr(truth, "mean_position", None) if self.is_oracle else None
+
+    @property
+    def ready(self) -> bool:
+        return self.predictor.ready
+
+    @property
+    def t_valid(self) -> float:
+        return self.predictor.t_valid
+
+    def state(self, t: float) -> DeckState:
+        if self.is_oracle:
+            return self.predictor.deck.state(float(t))
+        return self.predictor.predict(np.array([float(t)])).state(0)
+
+    def states(self, times) -> list[DeckState]:
+        return self.predictor.predict(times).states()
+
+    def predict(self, times) -> DeckPrediction:
+        """The predictor's `DeckPrediction` at `times` (raises NotReadyError before warm-up)."""
+        return self.predictor.predict(times)
+
+    def sigma(self, t: float) -> np.ndarray:
+        """(6,) standard deviation of the predicted pose at t (zero for the oracle)."""
+        return self.predictor.predict(np.array([float(t)])).pose_std[0]
+
+    def forecast(self, times=None) -> DeckMotion:
+        """A frozen prediction for a planner: the true deck for the oracle (bit for bit what
+        the pilot read before predictors existed), else a `DeckForecast` on `times`."""
+        if self.is_oracle:
+            return self.predictor.deck
+        t = np.array([], dtype=float) if times is None else np.atleast_1d(
+            np.asarray(times, dtype=float))
+        if not self.predictor.ready:
+            raise NotReadyError(f"{self.predictor.name} predictor is not ready")
+        if len(t) == 0:
+            t = np.array([max(self.predictor.t_valid, 0.0)])
+        return DeckForecast(self.predictor, self.predictor.predict(t))
+
+    @property
+    def latest(self) -> ShipLinkMessage | None:
+        return None if self.feed is None else self.feed.latest
+
+    def recent(self, since: float) -> list[ShipLinkMessage]:
+        """Received messages valid at or after `since` (the newest `RECENT_S` seconds kept)."""
+        if self.feed is None:
+            return []
+        return [m for m in self.feed.recent if m.t_valid >= since]
+
+
+class DeckFeed:
+    """Block observer: polls the ship data link at the loop's clock after each tick and feeds
+    the predictor (see the module docstring)."""
+
+    def __init__(self, deck: DeckMotion, predictor: DeckPredictor,
+                 link: ShipLinkConfig | None = None, observe_s: float = 0.0,
+                 t0: float = 0.0):
+        if not (isinstance(observe_s, int | float) and math.isfinite(observe_s)
+                and observe_s >= 0):
+            raise ConfigError(f"observe_s={observe_s!r} must be a number >= 0 (s)")
+        self.link_config = link if link is not None else ShipLinkConfig()
+        self.link = ShipLink(deck, self.link_config, t_start=float(t0) - float(observe_s))
+        self.predictor = predictor
+        self.observe_s = float(observe_s)
+        self.latest: ShipLinkMessage | None = None
+        self.recent: deque[ShipLinkMessage] = deque()
+        self.n_messages = 0
+        self.update_wall_s = 0.0
+
+    def needs_steps(self, sim, n: int) -> bool:
+        return False
+
+    def poll(self, t: float) -> int:
+        """Feed the predictor every message that has arrived by t; returns how many."""
+        msgs = self.link.poll(float(t))
+        for m in msgs:
+            self.predictor.update(m)
+            self.recent.append(m)
+        if msgs:
+            self.latest = msgs[-1]
+            self.n_messages += len(msgs)
+            while self.recent and self.recent[0].t_valid < self.latest.t_valid - RECENT_S:
+                self.recent.popleft()
+        return len(msgs)
+
+    def warm_up(self, t0: float) -> None:
+        """The observation before the flight: every message that arrived by t0."""
+        self.poll(t0)
+
+    def observe_block(self, sim, block) -> None:
+        self.poll(sim.t)
+
+    def deck(self) -> PredictedDeck:
+        return PredictedDeck(self.predictor, self)
