@@ -95,6 +95,8 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths) -> int:
 
         trace = TraceSink()
         sinks.append(trace)
+        from heli_mj.io.deck_plot_panel import DeckPredictionRecorder
+        sinks.append(DeckPredictionRecorder(trace))  # the plot's predicted-vs-actual deck
         OUTPUTS.add(paths["plot"])
     try:
         r, pilot = fly(cfg, heli, deck=deck, sinks=sinks, wind=wind)

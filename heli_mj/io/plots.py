@@ -167,5 +167,7 @@ def plot_run(trace: TraceSink, path: str | os.PathLike, plan=None, title: str | 
         if keys:
             head += "  (" + ", ".join(f"{k} = {cfg[k]}" for k in keys) + ")"
     fig.suptitle(f"{head}\n{verdict_title(trace.result)}", fontsize=13, x=0.01, ha="left")
+    from heli_mj.io.deck_plot_panel import add_deck_panel  # predicted vs actual deck
+    add_deck_panel(fig, axs, trace)
     fig.savefig(path)
     return path

@@ -37,9 +37,10 @@ class DeckPredictionConfig:
     `harmonic`, fed the ship data link's measurements from `observe_s` before the run.
     `decision`: `nominal` is the thesis-era timing on the predicted deck (the most nearly
     level deck, no limits, no go-around); `uncertain` scores the predicted tilt, body rate and
-    heave rate each plus k_sigma times its sigma, admits only moments within the deck limits
-    (|roll|, |pitch|, |heave rate| plus k_sigma sigma) and goes around when the prediction
-    fails; `auto` is nominal for the oracle and uncertain for a measured predictor."""
+    heave rate each plus k times its sigma, admits only moments within the deck limits
+    (|roll|, |pitch|, |heave rate| plus k sigma: k_commit when it is chosen, k_sigma in the
+    last monitor_s) and goes around when the prediction fails; `auto` is nominal for the
+    oracle and uncertain for a measured predictor."""
 
     predictor: str = setting("oracle", "deck motion the pilot plans on: the truth (the "
                              "thesis) or a predictor fed the ship data link", flag="--predictor",
@@ -50,7 +51,10 @@ class DeckPredictionConfig:
                             "uncertain (score + k sigma, deck limits, go-around), auto "
                             "(nominal for the oracle)", choices=DECISIONS)
     k_sigma: float = setting(2.0, "uncertain decision: sigmas added to each predicted "
-                             "quantity", flag="--k-sigma", lo=0.0, hi=10.0)
+                             "quantity in the last monitor_s before t_m", flag="--k-sigma",
+                             lo=0.0, hi=10.0)
+    k_commit: float = setting(1.0, "... and when the moment is chosen, one touchdown horizon "
+                              "ahead (where sigma is larger)", lo=0.0, hi=10.0)
     # deck limits in the spirit of STANAG 4154 / a landing period designator; applied to the
     # predicted motion at t_m plus k_sigma sigma
     max_roll_deg: float = setting(2.5, "deck limit: roll at touchdown, deg", lo=0.0, hi=45.0,
@@ -62,7 +66,7 @@ class DeckPredictionConfig:
     max_sigma_tilt_deg: float = setting(1.0, "sigma of the deck's roll or pitch at t_m above "
                                         "which the moment is not taken, deg", lo=0.0, hi=45.0,
                                         open_lo=True)
-    max_sigma_heave: float = setting(0.25, "sigma of the deck's heave at t_m above which the "
+    max_sigma_heave: float = setting(0.4, "sigma of the deck's heave at t_m above which the "
                                      "moment is not taken, m", lo=0.0, hi=10.0, open_lo=True)
     heave_weight: float = setting(0.1, "uncertain score: rad of tilt per m/s of heave rate",
                                   lo=0.0, hi=10.0)
@@ -76,6 +80,9 @@ class DeckPredictionConfig:
     depart_heave_m: float = setting(0.05, "departure floor, heave, m", lo=0.0, hi=10.0)
     depart_angle_deg: float = setting(0.5, "departure floor, roll and pitch, deg", lo=0.0,
                                       hi=45.0)
+    hover_clearance: float = setting(1.5, "uncertain decision: the hover (where the helicopter "
+                                     "waits) at least this high above the highest pad "
+                                     "position measured, m", lo=0.0, hi=50.0)
     attempts: int = setting(3, "touchdown attempts (go-arounds + 1) before waving off",
                             flag="--attempts", lo=1, hi=20)
     recheck_s: float = setting(0.5, "uncertain decision: hovering, look for a landing moment "

@@ -11,6 +11,7 @@ the prediction turns out wrong."""
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -26,6 +27,8 @@ from heli_mj.model.state import ATTITUDE, POS, VEL
 from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.world.deck import DeckMotion, DeckState
+
+_TAIL_S = 6.5  # s of deck samples after t_m a plan's reference asks for (its 5 s tail + lead)
 
 
 class LandingPilot(BasePilot):
@@ -44,6 +47,7 @@ class LandingPilot(BasePilot):
         self.uncertain = self.pcfg.uncertain
         self.attempts: list[dict] = []  # each go-around: {"t", "reason"}
         self._committed: DeckPrediction | None = None  # the prediction t_m was chosen on
+        self.committed: list[DeckPrediction] = []  # that of every touchdown attempt
         self._next_look = -np.inf  # uncertain timing: when to look for a moment again
         self._next_check = -np.inf  # touchdown phase: when to check the prediction again
         self._hover_since: float | None = None
@@ -63,6 +67,8 @@ class LandingPilot(BasePilot):
         self.hold_point: np.ndarray | None = None  # where a waved-off helicopter hovers
         self.t_touchdown_plan: float | None = None
         self.t_m: float | None = None
+        self._t_m0 = np.inf  # the t_m first planned for this attempt
+        self._replan_fails = 0  # replans in a row that found no plan
         self.t_touchdown: float | None = None
         self._next_replan = np.inf
         # the cascade tracking whatever plan reference is current
@@ -104,6 +110,11 @@ class LandingPilot(BasePilot):
         return rep
 
     def start(self, x0: np.ndarray) -> None:
+        feed = self.deck.feed
+        if self.uncertain and feed is not None and math.isfinite(feed.z_min):
+            # wait clear of the deck: above the highest pad position the link measured
+            self.hover_point[2] = min(self.hover_point[2],
+                                      feed.z_min - self.pcfg.hover_clearance)
         target = self.planner.hover_state(self.hover_point, psi=0.0)
         horizon = self.cfg.approach_s
         for _ in range(4):  # 6.2.3: infeasible -> a longer horizon
@@ -178,7 +189,8 @@ class LandingPilot(BasePilot):
         return None
 
     # -- the landing moment under uncertainty -------------------------------------------
-    def _assess(self, pred: DeckPrediction) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    def _assess(self, pred: DeckPrediction, k: float
+                ) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """Score (rad, lower is quieter) and admissibility of each predicted time, and for
         each inadmissible one the first limit it breaks.
 
@@ -188,7 +200,6 @@ class LandingPilot(BasePilot):
         Admissible: |roll|, |pitch| and |heave rate|, each plus k sigma, within the deck
         limits, and the sigmas of roll, pitch and heave within their caps."""
         pc = self.pcfg
-        k = pc.k_sigma
         phi, theta = np.abs(pred.euler[:, 0]), np.abs(pred.euler[:, 1])
         s_phi, s_theta = pred.euler_std[:, 0], pred.euler_std[:, 1]
         phi_u, theta_u = phi + k * s_phi, theta + k * s_theta
@@ -232,15 +243,18 @@ class LandingPilot(BasePilot):
         span = max(min(cfg.window_s, cfg.prediction_s - H), 0.0)
         ts = t_lo + np.arange(0.0, span + 1e-9, 0.02)
         pred = self.deck.predict(ts)
-        score, ok, why = self._assess(pred)
+        score, ok, why = self._assess(pred, pc.k_commit)
         if not ok.any():
-            self.wait_reason = f"no moment within the deck limits ({why[0]} at the earliest)"
+            best = int(np.argmin(score))
+            self.wait_reason = (f"no moment within the deck limits (the quietest, "
+                                f"{ts[best]:.2f} s: {why[best]})")
             return None
         i = int(np.flatnonzero(ok)[np.argmin(score[ok])])
         if ts[i] - t_lo > pc.recheck_s + 1e-9:
             self.wait_reason = f"next quiescent moment predicted at {ts[i]:.2f} s"
             return None
-        self._committed = pred
+        # what the departure check compares the measurements with, from now to past t_m
+        self._committed = self.deck.predict(np.arange(t, ts[i] + 1.0, 0.05))
         return float(ts[i])
 
     def _check_prediction(self, t: float, x: np.ndarray) -> bool:
@@ -257,9 +271,11 @@ class LandingPilot(BasePilot):
         if to_go > pc.monitor_s + 1e-9 or to_go < pc.commit_s - 1e-9:
             return False
         reason = self._departure(t)
+        if not reason and self._replan_fails >= 3:
+            reason = f"{self._replan_fails} replans in a row infeasible on the newest prediction"
         if not reason:
             pred = self.deck.predict(np.array([self.t_m]))
-            _, ok, why = self._assess(pred)
+            _, ok, why = self._assess(pred, pc.k_sigma)
             if not ok[0]:
                 reason = f"deck at t_m now predicted beyond the limits: {why[0]}"
         if reason:
@@ -310,6 +326,7 @@ class LandingPilot(BasePilot):
         self._emit(f"go-around {n}: {reason}")
         self.t_m = None
         self._committed = None
+        self._replan_fails = 0
         self._next_replan = np.inf
         self._hover_since = None
         self._next_look = -np.inf
@@ -347,8 +364,9 @@ class LandingPilot(BasePilot):
             return
         m = int(np.floor((t_m - t) / Ts + 1e-9))
         t0 = t_m - m * Ts
-        # the plan's samples, and those of plan_touchdown's retries (up to 3 s later)
-        deck = self.deck.forecast(t0 + Ts * np.arange(m + 1 + int(round(3.0 / Ts))))
+        # the plan's samples, those of plan_touchdown's retries (up to 3 s later) and of the
+        # reference's tail after t_m
+        deck = self.deck.forecast(t0 + Ts * np.arange(m + 1 + int(round((3.0 + _TAIL_S) / Ts))))
         plan = self._solve(plan_touchdown, self.planner, x, t0, deck,
                            horizon_s=m * Ts)
         if not plan.ok:
@@ -356,41 +374,59 @@ class LandingPilot(BasePilot):
             return
         self.phase = "touchdown"
         self._adopt(plan, t)
-        self.t_m = plan.t_end
+        if self._committed is not None:
+            self.committed.append(self._committed)
+        self.t_m = self._t_m0 = plan.t_end
         self._hover_since = None
         self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
         self._emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
 
-    def _retarget(self, t: float) -> None:
-        """Receding retargeting: re-choose t_m within `retarget_s` of the current one from the
-        newest prediction, moving it only for a clearly better (0.005 rad) admissible moment."""
+    def _retarget(self, t: float) -> bool:
+        """Receding retargeting: re-choose t_m within `retarget_s` of the t_m first planned,
+        from the newest prediction, moving it only for a clearly better (0.005 rad) admissible
+        moment. True if t_m moved."""
         pc = self.pcfg
         if self.t_m is None or not pc.retargeting or not self.uncertain:
-            return
-        lo = max(self.t_m - pc.retarget_s, t + self.cfg.replan_stop_s + self.cfg.mpc.Ts)
-        hi = self.t_m + pc.retarget_s
+            return False
+        lo = max(self._t_m0 - pc.retarget_s, t + self.cfg.replan_stop_s + self.cfg.mpc.Ts)
+        hi = self._t_m0 + pc.retarget_s
         if hi <= lo:
-            return
+            return False
         ts = np.concatenate([[self.t_m], np.arange(lo, hi + 1e-9, 0.02)])
         pred = self.deck.predict(ts)
-        score, ok, _ = self._assess(pred)
+        k = pc.k_sigma if self.t_m - t <= pc.monitor_s + 1e-9 else pc.k_commit
+        score, ok, _ = self._assess(pred, k)
         if not ok[1:].any():
-            return
+            return False
         cand = np.flatnonzero(ok[1:]) + 1
         i = int(cand[np.argmin(score[cand])])
-        if not ok[0] or score[i] < score[0] - 0.005:
+        if (not ok[0] or score[i] < score[0] - 0.005) and abs(ts[i] - self.t_m) > 1e-9:
             self.t_m = float(ts[i])
+            return True
+        return False
 
     def _replan(self, t: float, x: np.ndarray) -> None:
-        self._retarget(t)
+        t_m_old = self.t_m
+        moved = self._retarget(t)
+        ok = self._replan_to(t, x)
+        if not ok and moved:
+            self.t_m = t_m_old  # the new moment cannot be reached: keep the old one
+            ok = self._replan_to(t, x)
+        # a plan that cannot follow the newest prediction is flown on an older one: under
+        # uncertainty, three failures in a row are a reason to go around (`_check_prediction`)
+        self._replan_fails = 0 if ok else self._replan_fails + 1
+
+    def _replan_to(self, t: float, x: np.ndarray) -> bool:
+        """Replan to the current t_m; True if a plan was adopted (or none is due)."""
         remaining = self.t_m - t
         m = int(round(remaining / self.cfg.mpc.Ts))
         if m * self.cfg.mpc.Ts < self.cfg.replan_stop_s:
             self._next_replan = np.inf
-            return
+            return True
         # replan on the sample grid of the fixed landing time t_m
         t0 = self.t_m - m * self.cfg.mpc.Ts
-        deck = self.deck.forecast(t0 + self.cfg.mpc.Ts * np.arange(m + 1))
+        Ts = self.cfg.mpc.Ts
+        deck = self.deck.forecast(t0 + Ts * np.arange(m + 1 + int(round(_TAIL_S / Ts))))
         target = self.planner.touchdown_target(deck, self.t_m)
         x0 = np.asarray(x, dtype=float).copy()
         # the plan starts at t0, the control tick that measured x is up to one tick later:
@@ -408,6 +444,7 @@ class LandingPilot(BasePilot):
         if plan.ok:
             self._adopt(plan, t, continuous=self.cfg.replan_continuous)
         self._next_replan = t0 + 1.0 / self.cfg.replan_hz
+        return plan.ok
 
     # -- loop -------------------------------------------------------------------------
     def on_touchdown(self, t: float) -> None:

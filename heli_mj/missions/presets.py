@@ -2,10 +2,11 @@
 
 - "thesis": everything the thesis assumes (7.1): the pilot reads the exact state, the deck's
   motion is known ahead (the deck oracle), no air or actuator effects. `LandingConfig()`.
-- "realistic": everything the sensing part adds: the pilot flies on an EKF's estimate from an
-  IMU, GNSS, RTK, heading, a laser altimeter, weight-on-skids and the tag camera model. (The
-  deck's motion is still the oracle's; deck prediction, air and actuator effects are not part
-  of it yet.)
+- "realistic": the pilot flies on an EKF's estimate from an IMU, GNSS, RTK, heading, a laser
+  altimeter, weight-on-skids and the tag camera model, and plans on the `ar` deck predictor fed
+  the ship data link (no deck oracle), choosing the landing moment under its uncertainty with
+  go-arounds; receding replanning, 120 s of run for the attempts. (The EKF's own deck
+  reference is still the deck motion; air and actuator effects are not part of it yet.)
 """
 
 from __future__ import annotations
@@ -17,7 +18,10 @@ from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
 
 PRESETS = ("thesis", "realistic")
-REALISTIC_PREDICTOR = "oracle"  # the deck predictor of the realistic preset
+REALISTIC_PREDICTOR = "ar"  # the deck predictor of the realistic preset (measured better)
+# the realistic preset's landing settings besides sensing and prediction: receding replanning
+# (it re-targets t_m from each new prediction) and time for go-arounds
+REALISTIC_LANDING = {"planner": "receding", "max_time": 120.0}
 DEFAULT_PRESET = "thesis"
 
 
@@ -39,4 +43,6 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
         predictor=REALISTIC_PREDICTOR if name == "realistic" else "oracle")
     if predictor is not None:
         prediction = dataclasses.replace(prediction, predictor=predictor)
+    if name == "realistic":
+        overrides = {**REALISTIC_LANDING, **overrides}
     return LandingConfig(sensing=sensing, prediction=prediction, **overrides)

@@ -126,7 +126,7 @@ class DeckFeed:
         self.latest: ShipLinkMessage | None = None
         self.recent: deque[ShipLinkMessage] = deque()
         self.n_messages = 0
-        self.update_wall_s = 0.0
+        self.z_min = math.inf  # the highest the pad was measured (NED z is down), m
 
     def needs_steps(self, sim, n: int) -> bool:
         return False
@@ -138,6 +138,7 @@ class DeckFeed:
             self.predictor.update(m)
             self.recent.append(m)
         if msgs:
+            self.z_min = min(self.z_min, min(float(m.position[2]) for m in msgs))
             self.latest = msgs[-1]
             self.n_messages += len(msgs)
             while self.recent and self.recent[0].t_valid < self.latest.t_valid - RECENT_S:

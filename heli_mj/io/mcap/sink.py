@@ -28,6 +28,7 @@ import numpy as np
 
 from heli_mj import __version__
 from heli_mj.errors import ConfigError, SinkError
+from heli_mj.io.mcap import deck_prediction as dp
 from heli_mj.io.mcap import schemas as fs
 from heli_mj.io.mcap.scene import (
     DECK,
@@ -52,6 +53,7 @@ TOPICS = {
     "/deck": fs.DECK,
     "/contacts": fs.CONTACTS,
     "/touchdown": fs.TOUCHDOWN,
+    dp.TOPIC: dp.SCHEMA,
     "/log": fs.LOG,
 }
 LOG_INFO, LOG_WARNING = 2, 3
@@ -201,6 +203,7 @@ class McapSink:
             (DECK, "deck", body_primitives(sc.model, sc.deck_body)),
             (HELI, "helicopter", body_primitives(sc.model, sc.heli_body)),
         ]
+        self._dp = dp.DeckPredictionLog(sim)
         self._thread.start()
         t_ns = self._ns(sim.t)
         self._log(t_ns, LOG_INFO, f"run started (heli_mj {__version__}, seed {cfg.get('seed')})")
@@ -320,6 +323,9 @@ class McapSink:
             "euler_rate": {"phi": float(er[0]), "theta": float(er[1]), "psi": float(er[2])},
             "normal_up": ned(dk.normal_up),
         }))
+        if self._dp.due(t):
+            for topic, data in self._dp.messages(t, t_ns):
+                put(topic, t_ns, data)
         forces = {n: 0.0 for n in self._geom_names}
         for n, f in rec.skid_forces.items():
             forces[n] = float(f)
