@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 from heli_mj.errors import ConfigError
-from heli_mj.estimation.deck import DeckFeed, make_predictor
+from heli_mj.estimation.deck import DeckFeed, DeckPredictor, make_predictor
 from heli_mj.estimation.onboard import Onboard
 from heli_mj.missions.landing_config import (  # noqa: F401 - the landing's public names
     DEFAULT_PLANNER,
@@ -41,13 +41,17 @@ def make_deck(cfg: LandingConfig) -> DeckMotion:
     return SinusoidDeck(dt_pf=cfg.dt_pf)
 
 
-def make_deck_feed(cfg: LandingConfig, deck: DeckMotion, t0: float = 0.0) -> DeckFeed:
-    """The ship data link (seeded by the landing's seed) and the configured predictor, fed from
-    `prediction.observe_s` before t0 (the oracle is the true `deck` and needs no warm-up)."""
+def make_deck_feed(cfg: LandingConfig, deck: DeckMotion, t0: float = 0.0,
+                   predictor: DeckPredictor | None = None) -> DeckFeed:
+    """The ship data link (seeded by the landing's seed) and the configured predictor (or the
+    caller's `predictor`), fed from `prediction.observe_s` before t0 (the oracle is the true
+    `deck` and needs no warm-up)."""
     pc = cfg.prediction
     link = ShipLinkConfig(seed=int(cfg.seed))
-    predictor = make_predictor(pc.predictor, deck if pc.predictor == "oracle" else None, link)
-    observe = 0.0 if pc.predictor == "oracle" else pc.observe_s
+    if predictor is None:
+        predictor = make_predictor(pc.predictor, deck if pc.predictor == "oracle" else None,
+                                   link)
+    observe = 0.0 if predictor.name == "oracle" else pc.observe_s
     return DeckFeed(deck, predictor, link, observe_s=observe, t0=t0)
 
 
@@ -81,9 +85,12 @@ def fly_sim(
     sinks: list | None = None,
     wind=None,
     keep_history: bool = False,
+    predictor: DeckPredictor | None = None,
 ) -> tuple[dict, LandingPilot, Simulation]:
     """`fly`, also returning the simulation (`sim.perception` is the onboard sensing of a
-    realistic run; `keep_history` keeps its every estimate beside the truth).
+    realistic run; `keep_history` keeps its every estimate beside the truth; `sim.deck_feed`
+    the ship data link and deck predictor). `predictor` replaces the configured deck
+    predictor (the landing decision still follows `cfg.prediction`).
 
     Refused up front, each in one line: a helicopter that cannot hover within the cascade's
     and the planner's input limits (SimulationError), a deck motion of the caller's whose
@@ -103,7 +110,7 @@ def fly_sim(
                                       flight_sensors=sensing.realistic,
                                       altimeter_body=sensing.altimeter.position_body))
     dt = float(scene.model.opt.timestep) * cfg.control_every
-    feed = make_deck_feed(cfg, deck, float(scene.data.time))
+    feed = make_deck_feed(cfg, deck, float(scene.data.time), predictor)
     pilot = LandingPilot(params, cfg, deck, dt, predicted=feed.deck())
     x0 = trim(params).x0.copy()
     x0[POS] = deck_mean(deck) + np.asarray(cfg.start, dtype=float)
@@ -135,7 +142,7 @@ def fly_sim(
             dt_pf=cfg.dt_pf,
             start=list(cfg.start),
             t_m=pilot.t_m,
-            predictor=cfg.prediction.predictor,
+            predictor=feed.predictor.name,
             attempts=[dict(a) for a in pilot.attempts],
             t_end=sim.t,
             stop_reason=sim.stop_reason,

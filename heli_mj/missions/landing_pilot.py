@@ -69,6 +69,7 @@ class LandingPilot(BasePilot):
         self.t_m: float | None = None
         self._t_m0 = np.inf  # the t_m first planned for this attempt
         self._replan_fails = 0  # replans in a row that found no plan
+        self._wave_off_at_hover = ""  # the last go-around's wave-off, once back at the hover
         self.t_touchdown: float | None = None
         self._next_replan = np.inf
         # the cascade tracking whatever plan reference is current
@@ -228,10 +229,11 @@ class LandingPilot(BasePilot):
         return score, ok, why
 
     def _choose_uncertain(self, t: float) -> float | None:
-        """The admissible predicted moment with the lowest score (`_assess`) within the
-        window after the earliest touchdown, taken only once it is within `recheck_s` of that
-        earliest time (until then the hover goes on and a fresher prediction decides); None
-        (keep hovering) when no moment is admissible. Looks again every `recheck_s`."""
+        """The earliest admissible predicted moment at a local minimum of the score
+        (`_assess`) within 0.02 rad of the lowest, within the window after the earliest
+        touchdown, taken only once it is within `recheck_s` of that earliest time (until then
+        the hover goes on and a fresher prediction decides); None (keep hovering) when no
+        moment is admissible. Looks again every `recheck_s`."""
         cfg, pc = self.cfg, self.pcfg
         if t < self._next_look - 1e-9:
             return None
@@ -249,7 +251,15 @@ class LandingPilot(BasePilot):
             self.wait_reason = (f"no moment within the deck limits (the quietest, "
                                 f"{ts[best]:.2f} s: {why[best]})")
             return None
-        i = int(np.flatnonzero(ok)[np.argmin(score[ok])])
+        # the earliest admissible moment that is a local minimum of the score and nearly as
+        # quiet (0.02 rad) as the window's best: a periodic deck's next quiet moment, not the
+        # marginally quieter one a period later
+        best = float(np.min(score[ok]))
+        sc = np.where(ok, score, np.inf)
+        left = np.concatenate([[np.inf], sc[:-1]])
+        right = np.concatenate([sc[1:], [np.inf]])
+        cand = np.flatnonzero(ok & (sc <= left) & (sc <= right) & (sc <= best + 0.02))
+        i = int(cand[0]) if len(cand) else int(np.flatnonzero(ok)[np.argmin(score[ok])])
         if ts[i] - t_lo > pc.recheck_s + 1e-9:
             self.wait_reason = f"next quiescent moment predicted at {ts[i]:.2f} s"
             return None
@@ -330,9 +340,9 @@ class LandingPilot(BasePilot):
         self._next_replan = np.inf
         self._hover_since = None
         self._next_look = -np.inf
-        if n >= self.pcfg.attempts:
-            self._wave_off(t, f"{n} touchdown attempts aborted; last: {reason}")
-            return
+        last = n >= self.pcfg.attempts
+        if last:  # climb back to the hover point first, then wave off there
+            self._wave_off_at_hover = f"{n} touchdown attempts aborted; last: {reason}"
         target = self.planner.hover_state(self.hover_point, psi=0.0)
         plan = self._solve(self.planner.approach, np.asarray(x, dtype=float), t,
                            self.cfg.approach_s, target)
@@ -342,7 +352,7 @@ class LandingPilot(BasePilot):
         self.phase = "approach"
         self._adopt(plan, t)
         self.t_touchdown_plan = plan.t_end + self.cfg.hover_s
-        self._emit("go-around planned")
+        self._emit("go-around planned" + (", then wave-off" if last else ""))
 
     def _out_of_time(self, t: float, t_m: float) -> bool:
         """Uncertain timing: no time left in the run for a touchdown at t_m and its watch."""
@@ -469,6 +479,8 @@ class LandingPilot(BasePilot):
         if self.phase == "approach" and self.t_touchdown_plan is not None:
             if self.plan is not None and t >= self.plan.t_end:
                 self.phase = "hover"
+                if self._wave_off_at_hover:
+                    self._wave_off(t, self._wave_off_at_hover)
         if self.phase == "hover" and t >= self.t_touchdown_plan - 1e-9:
             self._begin_touchdown(t, x)
         elif self.phase == "touchdown" and not self._check_prediction(t, x) \
