@@ -82,16 +82,19 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # written by the campaigns of earlier versions: a change here would refuse to resume them
     # (0.2.0 changed them once: LandingConfig.timestep is None, "the scene's", not 0.001;
     # and again with the 250 Hz control tick, LandingConfig.control_every 1 -> 4: rows flown
-    # at 1 kHz must not be resumed at 250 Hz)
-    assert CampaignConfig().hash() == "8c6d36ec49e3cdf3"
-    assert CampaignConfig(seed=1).hash() == "9d672b0e14f12a72"
+    # at 1 kHz must not be resumed at 250 Hz; and with LandingConfig.prediction, the deck
+    # predictor settings: the rows of a default campaign fly as before, but a folder written
+    # before does not record its deck predictor)
+    assert CampaignConfig().hash() == "926fca70e5a8e839"
+    assert CampaignConfig(seed=1).hash() == "6245c35cbd65de9b"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "26168cac0f568fdd"
+    assert fast.hash() == "cfe2597e81f8cd31"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
-    # (the row inputs carry the landing's sensing settings since the realistic preset)
-    assert digests == {0: "833a1bd135e4d53f", 1: "45cd5526af303c90", 2: "ed8bcfc449d2bf5c",
-                       3: "7c0443a64f6dec09", 17: "87487a9b400c5e5f"}
+    # (the row inputs carry the landing's sensing settings since the realistic preset, and its
+    # deck prediction settings since the deck predictors fly)
+    assert digests == {0: "98a49da76b11cc3c", 1: "2e0238f5e7911103", 2: "f5ab9cbcb233a842",
+                       3: "88104155caa0496a", 17: "a25f82feba9e95ee"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),
