@@ -268,9 +268,11 @@ class LandingPilot(BasePilot):
         return float(ts[i])
 
     def _check_prediction(self, t: float, x: np.ndarray) -> bool:
-        """In the touchdown phase, between `monitor_s` and `commit_s` before t_m: go around
-        (True) if the measured deck departs from the prediction t_m was chosen on, or the
-        newest prediction puts the deck at t_m beyond the limits (after retargeting tried)."""
+        """In the touchdown phase, between `monitor_s` and `commit_s` before t_m (checked at
+        10 Hz): go around (True) if the measured deck departs from the prediction t_m was
+        chosen on, three replans in a row found no plan, or the newest prediction puts the deck
+        at t_m beyond the limits with k_sigma (retargeting, at each replan, looks for a moment
+        within them first)."""
         pc = self.pcfg
         if self.t_m is None or not self.uncertain or self.phase != "touchdown":
             return False
@@ -324,6 +326,7 @@ class LandingPilot(BasePilot):
         for j, (name, unit, f) in enumerate((("heave", "m", 1.0), ("roll", "deg", 180 / np.pi),
                                              ("pitch", "deg", 180 / np.pi))):
             if abs(err[j]) > lim[j]:
+                # (heave as NED z: + is the deck lower than predicted)
                 return (f"measured deck departs from the prediction: {name} off by "
                         f"{f * err[j]:+.2f} {unit} (allowed {f * lim[j]:.2f})")
         return ""
