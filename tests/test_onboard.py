@@ -14,7 +14,7 @@ from heli_mj.errors import ConfigError
 from heli_mj.estimation.ekf import estimation_error, nees
 from heli_mj.estimation.onboard import Onboard, SensingConfig
 from heli_mj.missions import landing as landing_mod
-from heli_mj.missions.landing import LandingConfig, fly_sim
+from heli_mj.missions.landing import LandingConfig, fly_sim, make_deck_feed
 from heli_mj.missions.landing_pilot import LandingPilot
 from heli_mj.missions.presets import preset
 from heli_mj.model.dynamics import rotation
@@ -125,7 +125,8 @@ def test_ekf_consistent_over_the_landing(realistic_run):
 
 def test_commands_depend_on_the_truth_only_through_the_sensors(realistic_run):
     """Replay the recorded sensor readings into a fresh filter and a fresh pilot with no truth
-    at all (the deck's motion is the deck reference the pilot is given): the same commands."""
+    at all (the deck's motion is the EKF's deck reference; the pilot's deck predictor is fed
+    the ship data link's messages as in the run): the same commands."""
     r, pilot0, sim, commands = realistic_run
     cfg = preset("realistic")
     fed = sim.perception.fed
@@ -133,11 +134,14 @@ def test_commands_depend_on_the_truth_only_through_the_sensors(realistic_run):
     deck = sim.deck
     x0 = sim.perception.x0  # the known start both the filter and the planner begin from
     dt = sim.scene.timestep * cfg.control_every
-    pilot = LandingPilot(pilot0.params, cfg, deck, dt)
+    feed = make_deck_feed(cfg, deck)
+    feed.warm_up(0.0)
+    pilot = LandingPilot(pilot0.params, cfg, deck, dt, predicted=feed.deck())
     ob = Onboard(cfg.sensing, sim.scene, deck, x0, 0.0, seed=cfg.seed, listeners=[pilot])
     pilot.start(x0)
     for (t, ms), (tc, u_rec) in zip(fed, commands, strict=True):
         assert t == tc
+        feed.poll(t)  # what the loop's feed had taken by this tick
         u = pilot.command(t, ob.fuse(t, ms), deck.state(t))
         if u_rec is None:
             assert u is None
