@@ -14,7 +14,7 @@ from heli_mj.errors import ConfigError
 from heli_mj.estimation.ekf import estimation_error, nees
 from heli_mj.estimation.onboard import Onboard, SensingConfig
 from heli_mj.missions import landing as landing_mod
-from heli_mj.missions.landing import LandingConfig, fly_sim
+from heli_mj.missions.landing import LandingConfig, fly_sim, make_deck_feed
 from heli_mj.missions.landing_pilot import LandingPilot
 from heli_mj.missions.presets import preset
 from heli_mj.model.dynamics import rotation
@@ -128,10 +128,12 @@ def _fresh_pilot_and_onboard(sim, pilot0, cfg):
     deck = sim.deck
     x0 = sim.perception.x0  # the known start both the filter and the planner begin from
     dt = sim.scene.timestep * cfg.control_every
-    pilot = LandingPilot(pilot0.params, cfg, deck, dt)
+    feed = make_deck_feed(cfg, deck)
+    feed.warm_up(0.0)
+    pilot = LandingPilot(pilot0.params, cfg, deck, dt, predicted=feed.deck())
     ob = Onboard(cfg.sensing, sim.scene, deck, x0, 0.0, seed=cfg.seed, listeners=[pilot])
     pilot.start(x0)
-    return pilot, ob
+    return pilot, ob, feed
 
 
 def _same_commands(got, commands):
@@ -146,14 +148,16 @@ def _same_commands(got, commands):
 
 def test_commands_depend_on_the_truth_only_through_the_sensors(realistic_run):
     """Replay the recorded sensor readings into a fresh filter and a fresh pilot with no truth
-    at all (the deck's motion is the deck reference the pilot is given): the same commands."""
+    at all (the deck's motion is the EKF's deck reference; the pilot's deck predictor is fed
+    the ship data link's messages as in the run): the same commands."""
     r, pilot0, sim, commands = realistic_run
     cfg = preset("realistic")
     fed = sim.perception.fed
-    pilot, ob = _fresh_pilot_and_onboard(sim, pilot0, cfg)
+    pilot, ob, feed = _fresh_pilot_and_onboard(sim, pilot0, cfg)
     got = []
     for t, ms, ship in fed:
         obs = ob.observe(t, ms, sim.deck.state(t), ship)
+        feed.poll(t)  # what the loop's deck feed had taken by this tick
         got.append((t, pilot.command(obs)))
     _same_commands(got, commands)
 
@@ -186,7 +190,7 @@ def test_a_perturbed_truth_with_the_same_readings_gives_the_same_commands(realis
     seen = []
     for seed in (1, 2):
         rng = np.random.default_rng(seed)
-        pilot, ob = _fresh_pilot_and_onboard(sim, pilot0, cfg)
+        pilot, ob, feed = _fresh_pilot_and_onboard(sim, pilot0, cfg)
         replay = {k: _Replayer(k) for k in ob.truth_sensors}
         ob.truth_sensors = replay
         link = _Replayer("ship")
@@ -200,6 +204,7 @@ def test_a_perturbed_truth_with_the_same_readings_gives_the_same_commands(realis
             x_wrong = truth[t] + rng.normal(0.0, 0.5, 12)
             obs = ob.perceive(None, t, x_wrong, sim.deck.state(t))
             assert obs.sensing == "realistic" and obs.P.shape == (12, 12)
+            feed.poll(t)
             fields.append((obs.x, obs.P, obs.height_above_deck, obs.weight_on_skids,
                            None if obs.tag is None else obs.tag.value))
             got.append((t, pilot.command(obs)))

@@ -268,6 +268,9 @@ def add_preset_options(p: argparse.ArgumentParser, default: str = "thesis") -> N
     p.set_defaults(default_preset=default)
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
     add_config_options(p, GearConfig, ("mode", "deck_friction"), prefix="gear_", unset=True)
+    from heli_mj.missions.landing_config import DeckPredictionConfig
+
+    add_config_options(p, DeckPredictionConfig, ("predictor",), prefix="pred_", unset=True)
     add_air_options(p)
 
 
@@ -308,6 +311,9 @@ def scenario(args: argparse.Namespace, **tables: dict):
     gear = {k: v for k, v in config_overrides(args, "gear_").items() if v is not None}
     if gear:
         landing["gear"] = gear
+    pred = {k: v for k, v in config_overrides(args, "pred_").items() if v is not None}
+    if pred:
+        landing["prediction"] = pred
     over = {"landing": landing, "deck": config_overrides(args, "deckspec_"),
             "gust": config_overrides(args, "gustspec_")}
     for name, d in tables.items():

@@ -246,6 +246,7 @@ class DeckLandingEnv(gymnasium.Env):
         if run.onboard is not None:  # the estimate is made at each tick's start, before the
             self._ahead = _PerceiveAhead(run.onboard)  # policy acts on it
             run.sim.perception = self._ahead
+        run.feed.warm_up(float(run.scene.data.time))  # the deck observed before the run
         if isinstance(run.pilot, OffsetLandingPilot):
             run.pilot.start(run.x0)
         self._done = False

@@ -26,7 +26,8 @@ class RotorPilot(BasePilot):
 
     phase = "rotor"
 
-    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float):
+    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float,
+                 predicted=None):
         self.u = trim(params).u0.astype(float)
 
     def command(self, obs: Observation) -> np.ndarray:
@@ -38,8 +39,9 @@ class OffsetLandingPilot(LandingPilot):
     `offset_velocity` (m/s), NED, set by `set_offset`; the acceleration feed-forward is the
     plan's."""
 
-    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float):
-        super().__init__(params, cfg, deck, dt)
+    def __init__(self, params: HeliParams, cfg: LandingConfig, deck: DeckMotion, dt: float,
+                 predicted=None):
+        super().__init__(params, cfg, deck, dt, predicted=predicted)
         self.offset_position = np.zeros(3)
         self.offset_velocity = np.zeros(3)
         self._offset = False

@@ -34,7 +34,8 @@ class LandingPilotPolicy:
         run = env.episode
         if run is not self._episode:  # a new episode: a fresh pilot, started where it starts
             self._episode = run
-            self._pilot = LandingPilot(run.params, run.cfg, run.deck, env.tick_s)
+            self._pilot = LandingPilot(run.params, run.cfg, run.deck, env.tick_s,
+                                       predicted=run.feed.deck())
             self._pilot.start(run.x0)
         pilot = self._pilot
         t_c = info.get("t_contact")

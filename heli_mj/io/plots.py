@@ -307,7 +307,19 @@ def default_panels(plan=None, limits: TouchdownConfig | None = None) -> list[Pan
         Panel("touchdown figures against the limits (sec. 7.1 / 6.1)",
               lambda ax, tr: _touchdown_figures(ax, tr, limits), _has_result_figures,
               timeline=False),
+        Panel("deck: actual and predicted", _deck_prediction, _has_deck_prediction),
     ]
+
+
+def _has_deck_prediction(trace: TraceSink) -> bool:
+    rec = getattr(trace, "deck_prediction", None)
+    return rec is not None and (len(rec) > 0 or bool(rec.committed)) and len(trace) > 0
+
+
+def _deck_prediction(ax, trace: TraceSink) -> None:
+    from heli_mj.io.deck_plot_panel import draw_deck_panel  # predicted vs actual deck
+
+    draw_deck_panel(ax, trace, trace.deck_prediction)
 
 
 # ----------------------------------------------------------------------------------------------

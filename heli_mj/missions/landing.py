@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from heli_mj.errors import ConfigError
+from heli_mj.estimation.deck import DeckFeed, DeckPredictor, make_predictor
 from heli_mj.estimation.onboard import Onboard
 from heli_mj.missions.landing_config import (  # noqa: F401 - the landing's public names
     DEFAULT_PLANNER,
@@ -24,6 +25,7 @@ from heli_mj.model.geometry import skid_clearance
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import check_hover, trim
+from heli_mj.sensing.ship_link import ShipLinkConfig
 from heli_mj.sim.air import air_loop
 from heli_mj.sim.loop import Simulation, TickBlock, run_with_sinks
 from heli_mj.sim.scene import Scene, SceneConfig
@@ -40,6 +42,20 @@ MIN_START_CLEARANCE = 0.1  # m between the skids and the deck plane at the start
 
 def make_deck(cfg: LandingConfig) -> DeckMotion:
     return SinusoidDeck(dt_pf=cfg.dt_pf)
+
+
+def make_deck_feed(cfg: LandingConfig, deck: DeckMotion, t0: float = 0.0,
+                   predictor: DeckPredictor | None = None) -> DeckFeed:
+    """The ship data link (seeded by the landing's seed) and the configured predictor (or the
+    caller's `predictor`), fed from `prediction.observe_s` before t0 (the oracle is the true
+    `deck` and needs no warm-up)."""
+    pc = cfg.prediction
+    link = ShipLinkConfig(seed=int(cfg.seed))
+    if predictor is None:
+        predictor = make_predictor(pc.predictor, deck if pc.predictor == "oracle" else None,
+                                   link)
+    observe = 0.0 if predictor.name == "oracle" else pc.observe_s
+    return DeckFeed(deck, predictor, link, observe_s=observe, t0=t0)
 
 
 def land(
@@ -81,6 +97,7 @@ class LandingSetup:
     watch: _WaveOffWatch | None
     sim: Simulation
     x0: np.ndarray
+    feed: DeckFeed
 
 
 def build_landing(
@@ -91,11 +108,15 @@ def build_landing(
     wind=None,
     keep_history: bool = False,
     make_pilot: Callable[..., Any] = LandingPilot,
+    predictor: DeckPredictor | None = None,
 ) -> LandingSetup:
     """The wiring of one landing, shared by `fly_sim` and the Gymnasium environment:
-    `make_pilot(params, cfg, deck, dt)` builds the pilot the loop calls (the landing pilot by
-    default). A pilot with `on_touchdown` is told of the touchdown by the judge (perfect
-    sensing) or by its weight-on-skids switches (realistic). Refusals: see `fly_sim`."""
+    `make_pilot(params, cfg, deck, dt, predicted=...)` builds the pilot the loop calls (the
+    landing pilot by default) on the deck prediction of `feed` (the ship data link into the
+    configured predictor, or `predictor`; call `feed.warm_up(t0)` before flying). A pilot with
+    `on_touchdown` is told of the touchdown by the judge (perfect sensing) or by its weight-on-
+    skids switches (realistic).
+    Refusals: see `fly_sim`."""
     cfg = cfg or LandingConfig()
     params = params or HeliParams()
     lim = cfg.mpc.limits
@@ -111,7 +132,8 @@ def build_landing(
                                       altimeter_body=sensing.altimeter.position_body,
                                       gear=cfg.gear))
     dt = float(scene.model.opt.timestep) * cfg.control_every
-    pilot = make_pilot(params, cfg, deck, dt)
+    feed = make_deck_feed(cfg, deck, float(scene.data.time), predictor)
+    pilot = make_pilot(params, cfg, deck, dt, predicted=feed.deck())
     x0 = trim(params).x0.copy()
     x0[POS] = deck_mean(deck) + np.asarray(cfg.start, dtype=float)
     # the pilot learns of its touchdown from the judge (perfect sensing: the thesis) or from
@@ -123,12 +145,13 @@ def build_landing(
     judge = TouchdownJudge(scene, cfg.judge, listeners=[] if onboard else told)
     watch = _WaveOffWatch(pilot) if isinstance(pilot, LandingPilot) else None
     sim = Simulation(scene, deck, pilot, wind=wind, control_every=cfg.control_every,
-                     sinks=sinks, observers=[judge] + ([watch] if watch else []),
+                     sinks=sinks, observers=[judge] + ([watch] if watch else []) + [feed],
                      perception=onboard,
                      config={"landing": cfg.to_dict(), "seed": cfg.seed},
                      air=air_loop(cfg, scene, deck_mean(deck), dt))
+    sim.deck_feed = feed  # for sinks that log the prediction
     sim.init_state(x0)
-    return LandingSetup(cfg, params, deck, scene, pilot, judge, onboard, watch, sim, x0)
+    return LandingSetup(cfg, params, deck, scene, pilot, judge, onboard, watch, sim, x0, feed)
 
 
 def fly_sim(
@@ -138,18 +161,22 @@ def fly_sim(
     sinks: list | None = None,
     wind=None,
     keep_history: bool = False,
+    predictor: DeckPredictor | None = None,
 ) -> tuple[dict, LandingPilot, Simulation]:
     """`fly`, also returning the simulation (`sim.perception` is the onboard sensing of a
-    realistic run; `keep_history` keeps its every estimate beside the truth).
+    realistic run; `keep_history` keeps its every estimate beside the truth; `sim.deck_feed`
+    the ship data link and deck predictor). `predictor` replaces the configured deck
+    predictor (the landing decision still follows `cfg.prediction`).
 
     Refused up front, each in one line: a helicopter that cannot hover within the cascade's
     and the planner's input limits (SimulationError), a deck motion of the caller's whose
     velocities and accelerations are not the derivatives of its poses, and a start on or
     below the deck's plane (ConfigError)."""
-    run = build_landing(cfg, params, deck, sinks, wind, keep_history)
+    run = build_landing(cfg, params, deck, sinks, wind, keep_history, predictor=predictor)
     cfg, pilot, sim, judge, onboard, watch = (run.cfg, run.pilot, run.sim, run.judge,
                                               run.onboard, run.watch)
     wall0 = time.perf_counter()
+    run.feed.warm_up(float(run.scene.data.time))  # the observation before the run
     pilot.start(run.x0)
 
     def result() -> dict:
@@ -164,6 +191,8 @@ def fly_sim(
             dt_pf=cfg.dt_pf,
             start=list(cfg.start),
             t_m=pilot.t_m,
+            predictor=run.feed.predictor.name,
+            attempts=[dict(a) for a in pilot.attempts],
             t_end=sim.t,
             stop_reason=sim.stop_reason,
             wall_s=time.perf_counter() - wall0,

@@ -3,16 +3,17 @@
 - "thesis": everything the thesis assumes (7.1): the pilot reads the exact state, the deck's
   motion is known ahead (the deck oracle), no air or actuator effects, rigid skids.
   `LandingConfig()`.
-- "realistic": everything the sensing part adds: the pilot flies on an EKF's estimate from an
-  IMU, GNSS, RTK, heading, a laser altimeter, weight-on-skids and the tag camera model. (The
-  deck's motion is still the oracle's.) Its skids are the compliant gear (spring-damper
-  skids, `GearConfig`).
+- "realistic": the pilot flies on an EKF's estimate from an IMU, GNSS, RTK, heading, a laser
+  altimeter, weight-on-skids and the tag camera model, and plans on the `ar` deck predictor fed
+  the ship data link (no deck oracle), choosing the landing moment under its uncertainty with
+  go-arounds; receding replanning, 120 s of run for the attempts; the compliant gear
+  (spring-damper skids, `GearConfig`). (The EKF's own deck reference is still the deck motion.)
 - "realistic_air": "realistic" in the air and through the actuators of `REALISTIC_AIR` and
   `REALISTIC_ACTUATORS`: moderate turbulence, 10 m/s wind over deck with the hangar's airwake,
   ground effect, the rotor in moving air, servos with rate limits and saturation, the 0.12 s
   flapping lag and a 16 ms delay, flown by the cascade redesigned for them
-  (`REALISTIC_CASCADE`), on the compliant gear. Kept apart from "realistic" until it lands
-  the 14 of Table 7.1 (README, "Air and actuators in the loop").
+  (`REALISTIC_CASCADE`). Kept apart from "realistic" until it lands the 14 of Table 7.1
+  (README, "Air and actuators in the loop").
 
 Realistic actuators without a cascade chosen by the caller get the redesigned cascade: the
 thesis's is unstable with the flapping lag (heli_mj.control.margins).
@@ -25,7 +26,7 @@ import dataclasses
 from heli_mj.control.cascade import REALISTIC_CASCADE
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
-from heli_mj.missions.landing_config import LandingConfig
+from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
 from heli_mj.model.actuators import ActuatorsConfig
 from heli_mj.sim.gear_config import GearConfig
 from heli_mj.world.air_config import AirConfig
@@ -34,20 +35,25 @@ PRESETS = ("thesis", "realistic", "realistic_air")
 REALISTIC_AIR = AirConfig(turbulence="moderate", wind_over_deck=10.0, ground_effect="on",
                           rotor_inflow="on")
 REALISTIC_ACTUATORS = ActuatorsConfig(mode="realistic")
+REALISTIC_PREDICTOR = "ar"  # the deck predictor of the realistic presets (measured better)
+# the realistic presets' landing settings besides sensing and prediction: receding replanning
+# (it re-targets t_m from each new prediction) and time for go-arounds
+REALISTIC_LANDING = {"planner": "receding", "max_time": 120.0}
 DEFAULT_PRESET = "thesis"
 
 
 def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     """The named configuration, with `overrides` (LandingConfig fields; `sensing_mode` and
-    `vision` set the sensing switches, `air_overrides` (AirConfig fields) the air's,
-    `actuators_mode` the actuators', `gear_mode` and `deck_friction` the gear's) applied on
-    top."""
+    `vision` set the sensing switches, `predictor` the deck predictor, `air_overrides`
+    (AirConfig fields) the air's, `actuators_mode` the actuators', `gear_mode` and
+    `deck_friction` the gear's) applied on top."""
     if name not in PRESETS:
         raise ConfigError(f"preset {name!r} is not one of {', '.join(PRESETS)}")
     air_overrides = overrides.pop("air_overrides", None) or {}
     act_mode = overrides.pop("actuators_mode", None)
     mode = overrides.pop("sensing_mode", None)
     vision = overrides.pop("vision", None)
+    predictor = overrides.pop("predictor", None)
     sensing = overrides.pop("sensing", None) or SensingConfig(
         mode="perfect" if name == "thesis" else "realistic")
     if mode is not None:
@@ -71,5 +77,11 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
         mode="rigid" if name == "thesis" else "compliant")
     if gear_kw:
         gear = dataclasses.replace(gear, **gear_kw)
+    prediction = overrides.pop("prediction", None) or DeckPredictionConfig(
+        predictor="oracle" if name == "thesis" else REALISTIC_PREDICTOR)
+    if predictor is not None:
+        prediction = dataclasses.replace(prediction, predictor=predictor)
+    if name != "thesis":
+        overrides = {**REALISTIC_LANDING, **overrides}
     return LandingConfig(sensing=sensing, air=air, actuators=actuators, gear=gear,
-                         **overrides)
+                         prediction=prediction, **overrides)
