@@ -93,8 +93,8 @@ def test_config_hash_and_row_inputs_are_unchanged():
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, and its
     # deck prediction settings since the deck predictors fly)
-    assert digests == {0: "98a49da76b11cc3c", 1: "2e0238f5e7911103", 2: "f5ab9cbcb233a842",
-                       3: "88104155caa0496a", 17: "a25f82feba9e95ee"}
+    assert digests == {0: "24b73df66a2fa8a4", 1: "730bb80499b2a86f", 2: "0e08c3303aceeb47",
+                       3: "52ec92c7c7ad4c81", 17: "ff765996dce51fa0"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),

@@ -24,9 +24,9 @@ from heli_mj.sim.touchdown import TouchdownConfig
 
 ROOT = Path(__file__).resolve().parent.parent
 PANEL_TYPES = {"3D", "Plot", "Image", "RosOut", "StateTransitions", "RawMessages"}
-# topics the layout shows that other parts add to the MCAP (estimation error with realistic
-# sensing, the deck predictor's path, the rendered camera): checked once the MCAP has them
-PENDING = {"/estimate_error", "/deck_prediction", "/camera/down"}
+# topics the layout shows that this test's landing does not log (the rendered camera's
+# images: `--vision render` only): checked when the MCAP has them
+PENDING = {"/camera/down"}
 SCENE_SCHEMA = "foxglove.SceneUpdate"
 IMAGE_SCHEMAS = {"foxglove.CompressedImage", "foxglove.RawImage"}
 

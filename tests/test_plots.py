@@ -90,8 +90,10 @@ def test_landing_figure_panels_and_deck_motion(landing, tmp_path):
     tr, r, plan = landing
     fig = run_figure(tr, plan)
     titles = _axes_by_title(fig)
-    shown = [p.title for p in default_panels(plan)]
-    # every default panel is shown for a landing (the force panel retitles itself)
+    shown = [p.title for p in default_panels(plan) if p.shown(tr)]
+    # every default panel with its data is shown (the oracle's landing has no deck prediction
+    # panel; the force panel retitles itself)
+    assert "deck: actual and predicted" not in shown
     assert len([t for t in titles if not t.startswith("skid contact")]) == len(shown) - 1
     deck = titles["deck motion at the pad (heave from its mean; roll, pitch)"]
     heave = deck.get_lines()[0]
@@ -174,13 +176,14 @@ def test_a_panel_is_a_function_shown_only_with_its_data(traced, tmp_path):
     fig = run_figure(tr, panels=panels)
     titles = _axes_by_title(fig)
     assert "mine" in titles and "estimation error" not in titles and seen == [tr]
-    assert len(titles) == len(default_panels()) + 1
+    n_shown = sum(p.shown(tr) for p in default_panels())
+    assert len(titles) == n_shown + 1
     # a run without the judge's figures has no touchdown-figure panel
     bare = copy.copy(tr)
     bare.result = None
     titles = _axes_by_title(run_figure(bare))
     assert "touchdown figures against the limits (sec. 7.1 / 6.1)" not in titles
-    assert len(titles) == len(default_panels()) - 1
+    assert len(titles) == n_shown - 1
     one = run_figure(tr, panels=[Panel("mine", mine)])
     assert len([a for a in one.axes if a.get_visible()]) == 1
     for suffix, magic in ((".pdf", b"%PDF"), (".svg", b"<?xml")):

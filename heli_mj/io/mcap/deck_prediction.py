@@ -39,10 +39,16 @@ SCHEMA = fs._obj("heli_mj.DeckPrediction", {
     "sigma": fs._obj(None, {k: _SERIES for k in ("n", "e", "d", "phi", "theta", "psi",
                                                  "heave_rate")},
                      desc="standard deviations of the above"),
-    "error": fs._obj(None, {"horizon_s": fs.NUM, "d": fs.NUM, "phi": fs.NUM, "theta": fs.NUM},
-                     required=False,
-                     desc="truth minus the prediction made one horizon ago for now"),
-}, desc="the pilot's deck prediction")
+    "error": fs._obj(None, {
+        "horizon_s": fs._num("how long before the prediction was made (s)"),
+        "d": fs._num("pad down position, truth minus prediction (m)"),
+        "phi": fs._num("deck roll, truth minus prediction (rad)"),
+        "theta": fs._num("deck pitch, truth minus prediction (rad)")},
+        desc="truth minus the prediction made one horizon ago for now (m, rad)"),
+}, desc="The pilot's deck prediction (the deck predictor fed the ship data link): the pad's "
+        "position NED (m), the deck's Euler ZYX angles (rad) and heave rate (m/s, up) at "
+        "t + horizons_s (s), their standard deviations, and the error of an earlier prediction")
+SCHEMA["required"] = [k for k in SCHEMA["required"] if k != "error"]  # once one is due
 TOPIC = "/deck_prediction"
 ERROR_HORIZON_S = 3.0
 

@@ -272,6 +272,10 @@ _TD_LANDING = {  # what a landing adds (heli_mj.missions.landing)
     "estimation": _typed("object", "realistic sensing: RMS estimation errors over the 2 s "
                                    "before touchdown: rel_pos_rms_m (m), rel_vel_rms_m_s "
                                    "(m/s), att_rms_deg (deg)"),
+    "predictor": _typed("string", "the deck predictor the pilot planned on (oracle, ar, "
+                                  "harmonic)"),
+    "attempts": {"type": "array", "items": {"type": "object"},
+                 "description": "each go-around: its time t (s) and reason"},
     "hover_held": _typed("boolean", "after a wave-off: the hover was held"),
     "hold_error_m": _typed("number", "after a wave-off: largest distance from the hold point "
                                      "(m)"),
