@@ -131,8 +131,9 @@ def test_scene_republishes_the_plan_for_late_clients(served):
     latest, republished = None, 0
     for _, data in served["mcap"]["/scene"]:
         ents = {e["id"]: e for e in json.loads(data)["entities"]}
-        if "sea" not in ents:  # a newly adopted plan
-            latest = ents["plan"]["lines"][0]["points"]
+        if "sea" not in ents:  # a newly adopted plan (or the predicted deck path alone)
+            if "plan" in ents:
+                latest = ents["plan"]["lines"][0]["points"]
         elif latest is not None:
             assert ents["plan"]["lines"][0]["points"] == latest
             republished += 1
