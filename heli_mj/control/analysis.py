@@ -84,6 +84,7 @@ def cascade_closed_loop(
         Acl[15:21, 15:21] = Ad
         Acl[15:21] += Bd @ dTheta_ref
     if nd2:  # the second differentiator, driven by the first's output
+        assert Ad is not None and Bd is not None and Cd is not None  # nd2 needs the first
         Acl[d2, d2] = Ad
         Acl[d2, 15:21] += Bd @ Cd
     if nf:  # the model follows the commanded (a, b) through 1 / (tau s + 1)

@@ -58,7 +58,9 @@ class FlapModel:
 
     def advance(self, ab: np.ndarray) -> None:
         """The tip-path plane after one step with the command (a, b) held."""
-        self.state = self.ad * self.state + self.bd * np.asarray(ab, dtype=float)
+        s = self.state
+        assert s is not None, "FlapModel.advance: the state is set (at rest) before a step"
+        self.state = self.ad * s + self.bd * np.asarray(ab, dtype=float)
 
 
 class AttitudeController:
