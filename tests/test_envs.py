@@ -249,6 +249,25 @@ def test_options_take_a_preset_or_a_landing_config():
         env.reset(options={"landing": preset("thesis", start=(30.0, 30.0, -8.0))})
 
 
+def test_a_scenario_file_is_an_option():
+    """examples/realistic_ss4.toml: its preset, landing and sea-state deck are the episode's;
+    arguments the file sets are refused rather than ignored."""
+    from heli_mj.io.scenario_file import load
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "realistic_ss4.toml"
+    sc = load(path)
+    env = gymnasium.make(ENV_ID, scenario=path, randomize=False)
+    env.reset(seed=0)
+    run = env.unwrapped.episode
+    assert run.cfg == sc.landing and run.onboard is not None
+    assert type(run.deck) is type(sc.deck.build(sc.landing.dt_pf))
+    for _ in range(5):
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    env.close()
+    with pytest.raises(ConfigError, match="landing would be ignored"):
+        DeckLandingEnv(scenario=path, landing=preset("thesis"))
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"preset": "stormy"}, "preset='stormy' is not one of"),
     ({"action_mode": "thrust"}, "action_mode='thrust'"),

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -90,6 +91,9 @@ class DeckLandingEnv(gymnasium.Env):
       render_mode     None or "rgb_array" (the video's EGL renderer, chase camera)
       render_size     (width, height) of rendered frames, pixels
       params          HeliParams (default Table 2.1)
+      scenario        a scenario file (heli_mj.io.scenario_file, `heli-mj config --defaults`):
+                      its preset, [landing], [deck], [gust] and [helicopter] instead of the
+                      arguments of those names (which it then refuses)
       sinks           sinks(n) -> the loop's sinks for episode n = 0, 1, ... (e.g.
                       [McapSink(f"ep{n}.mcap")], heli_mj.io): started at reset, handed the
                       verdict and closed at the episode's end (at the next reset or close()
@@ -118,7 +122,21 @@ class DeckLandingEnv(gymnasium.Env):
         render_size: tuple = (640, 480),
         params: HeliParams | None = None,
         sinks: Callable[[int], list] | None = None,
+        scenario: str | os.PathLike | None = None,
     ):
+        if scenario is not None:  # the file's preset, [landing], [deck], [gust], [helicopter]
+            given = [n for n, v in (("preset", preset if preset != "thesis" else None),
+                                    ("landing", landing), ("deck", deck), ("gust", gust),
+                                    ("params", params)) if v is not None]
+            if given:
+                raise ConfigError(f"scenario={str(scenario)!r} sets the preset, landing, deck, "
+                                  f"gust and helicopter; {', '.join(given)} would be ignored: "
+                                  "set them in the file")
+            from heli_mj.io.scenario_file import load
+
+            sc = load(scenario)
+            preset, landing, deck, gust, params = (sc.preset, sc.landing, sc.deck, sc.gust,
+                                                   sc.helicopter)
         _check_choice("preset", preset, PRESETS)
         _check_choice("action_mode", action_mode, ACTION_MODES)
         _check_choice("render_mode", render_mode, (None, *self.metadata["render_modes"]))
