@@ -299,21 +299,10 @@ def scenario(args: argparse.Namespace, **tables: dict):
     from heli_mj.io.scenario_file import load
 
     landing = config_overrides(args)
-    sense = {k: v for k, v in config_overrides(args, "sense_").items() if v is not None}
-    if sense:
-        landing["sensing"] = sense
-    air = {k: v for k, v in config_overrides(args, "air_").items() if v is not None}
-    if air:
-        landing["air"] = air
-    act = {k: v for k, v in config_overrides(args, "act_").items() if v is not None}
-    if act:
-        landing["actuators"] = act
-    gear = {k: v for k, v in config_overrides(args, "gear_").items() if v is not None}
-    if gear:
-        landing["gear"] = gear
-    pred = {k: v for k, v in config_overrides(args, "pred_").items() if v is not None}
-    if pred:
-        landing["prediction"] = pred
+    for prefix, name in _NESTED_SWITCHES:
+        d = given_overrides(args, prefix)
+        if d:
+            landing[name] = d
     over = {"landing": landing, "deck": config_overrides(args, "deckspec_"),
             "gust": config_overrides(args, "gustspec_")}
     for name, d in tables.items():
@@ -342,6 +331,18 @@ def landing_config(args: argparse.Namespace, **extra):
     flags (`extra`: fields set on top)."""
     cfg = scenario(args).landing
     return dataclasses.replace(cfg, **extra) if extra else cfg
+
+
+# the switches over a preset's nested configs (`add_config_options(..., unset=True)`): flag
+# prefix -> LandingConfig field
+_NESTED_SWITCHES = (("sense_", "sensing"), ("air_", "air"), ("act_", "actuators"),
+                    ("gear_", "gear"), ("pred_", "prediction"))
+
+
+def given_overrides(args: argparse.Namespace, prefix: str) -> dict:
+    """`config_overrides(args, prefix)` of options declared with `unset=True`: only those
+    given (None: not given, the preset's value stands)."""
+    return {k: v for k, v in config_overrides(args, prefix).items() if v is not None}
 
 
 def config_overrides(args: argparse.Namespace, prefix: str = "cfg_") -> dict:

@@ -3,7 +3,13 @@ actuators; position RMS and maximum, input usage."""
 
 from __future__ import annotations
 
-from heli_mj.cli.common import add_config_options, config_overrides, emit, params
+from heli_mj.cli.common import (
+    add_config_options,
+    config_overrides,
+    emit,
+    given_overrides,
+    params,
+)
 
 
 def hover_config(args):
@@ -12,8 +18,8 @@ def hover_config(args):
     from heli_mj.cli.common import scenario
 
     hv = config_overrides(args, "hover_")
-    air = {k: v for k, v in config_overrides(args, "hair_").items() if v is not None}
-    act = {k: v for k, v in config_overrides(args, "hact_").items() if v is not None}
+    air = given_overrides(args, "hair_")
+    act = given_overrides(args, "hact_")
     if air:
         hv["air"] = air
     if act:
