@@ -51,7 +51,7 @@ from heli_mj.envs.observation import (
 )
 from heli_mj.envs.pilots import OffsetLandingPilot, RotorPilot
 from heli_mj.envs.reward import RewardConfig, step_reward
-from heli_mj.errors import ConfigError, SimulationError, SinkError
+from heli_mj.errors import ConfigError, SimulationError
 from heli_mj.missions.landing import LandingSetup, build_landing
 from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.missions.landing_pilot import deck_mean
@@ -60,6 +60,7 @@ from heli_mj.missions.scenario import DeckSpec, GustSpec
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import trim
+from heli_mj.sim.loop import close_sinks
 from heli_mj.sim.observation import Observation
 
 ACTION_MODES = ("rotor", "reference")
@@ -355,18 +356,7 @@ class DeckLandingEnv(gymnasium.Env):
         """Close every open sink; a sink that failed to write fails here, as in
         `run_with_sinks` (a SinkError naming its files, once all are closed)."""
         sinks, self._open_sinks = self._open_sinks, []
-        failures: list[Exception] = []
-        for sk in sinks:
-            try:
-                sk.close()
-            except Exception as e:  # noqa: BLE001 - every sink is closed; reported below
-                failures.append(e)
-        if failures:
-            bugs = [e for e in failures if not isinstance(e, SinkError)]
-            if bugs:
-                raise bugs[0]
-            raise SinkError("; ".join(str(e) for e in failures),
-                            files=[f for e in failures for f in e.files])
+        close_sinks(sinks)
 
     def _now(self) -> None:
         """The truth and the deck at the simulation's time (after a tick, or at the start)."""

@@ -540,7 +540,6 @@ def run_with_sinks(sim: Simulation, duration: float, make_result) -> dict:
     """
     started = []
     result = None
-    failures: list[Exception] = []
     try:
         for s in sim.sinks:
             s.start(sim)
@@ -550,15 +549,32 @@ def run_with_sinks(sim: Simulation, duration: float, make_result) -> dict:
         for s in sim.sinks:
             s.finish(result)
     finally:
-        for s in started:
-            try:
-                s.close()
-            except Exception as e:  # noqa: BLE001 - every sink is closed; reported below
-                failures.append(e)
+        failures = _close_each(started)
+    _raise_sink_failures(failures, result)
+    return result
+
+
+def close_sinks(sinks, result: dict | None = None) -> None:
+    """Close every sink of `sinks`; then, if any failed, raise as `run_with_sinks` does (the
+    first failure that is not a SinkError, else one SinkError naming every failed file and
+    carrying `result`)."""
+    _raise_sink_failures(_close_each(sinks), result)
+
+
+def _close_each(sinks) -> list[Exception]:
+    failures: list[Exception] = []
+    for s in sinks:
+        try:
+            s.close()
+        except Exception as e:  # noqa: BLE001 - every sink is closed; reported after
+            failures.append(e)
+    return failures
+
+
+def _raise_sink_failures(failures: list[Exception], result: dict | None) -> None:
     if failures:
         bugs = [e for e in failures if not isinstance(e, SinkError)]
         if bugs:
             raise bugs[0]
         raise SinkError("; ".join(str(e) for e in failures), result=result,
                         files=[f for e in failures for f in e.files])
-    return result
