@@ -23,7 +23,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from heli_mj.errors import SinkError
+from heli_mj.errors import HeliMjError, SinkError
 
 LOCK_NAME = ".heli_mj.lock"
 
@@ -205,3 +205,16 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         tmp_path.unlink(missing_ok=True)
         raise
+
+
+def read_small_file(path: Path, what: str, error: type[HeliMjError]) -> bytes:
+    """The bytes of `path` (a file the user named, e.g. "scenario file"); a missing file, a
+    folder or an unreadable one is one `error` naming `what` and the path."""
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise error(f"{what} {path} does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{what} {path} is a directory") from None
+    except OSError as e:
+        raise error(f"{what} {path} cannot be read: {e.strerror}") from None

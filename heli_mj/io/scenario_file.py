@@ -47,6 +47,7 @@ import numpy as np
 from heli_mj.campaign.config import BACKENDS, CampaignConfig
 from heli_mj.control.cascade import REALISTIC_CASCADE
 from heli_mj.errors import ConfigError, HeliMjError
+from heli_mj.files import read_small_file
 from heli_mj.missions.hover_config import HoverConfig
 from heli_mj.missions.landing_config import LandingConfig
 from heli_mj.missions.presets import DEFAULT_PRESET, PRESETS, preset
@@ -260,16 +261,9 @@ def read_toml(path: str | Path) -> tuple[dict, str]:
     """The parsed file and its text; a missing, oversized, binary or invalid file is one
     ConfigError naming it."""
     path = Path(path)
-    try:
-        if path.is_file() and path.stat().st_size > MAX_BYTES:
-            raise ConfigError(f"scenario file {path} is larger than {MAX_BYTES} bytes")
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"scenario file {path} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"scenario file {path} is a directory") from None
-    except OSError as e:
-        raise ConfigError(f"scenario file {path} cannot be read: {e.strerror}") from None
+    if path.is_file() and path.stat().st_size > MAX_BYTES:
+        raise ConfigError(f"scenario file {path} is larger than {MAX_BYTES} bytes")
+    raw = read_small_file(path, "scenario file", ConfigError)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:

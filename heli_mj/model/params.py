@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from heli_mj import HeliMjError
+from heli_mj.files import read_small_file
 
 MAX_TOML_BYTES = 1 << 20  # a parameter file holds a few numbers
 
@@ -97,14 +98,7 @@ class HeliParams:
         if path.is_file() and path.stat().st_size > MAX_TOML_BYTES:
             raise HeliMjError(f"parameter file {path} is larger than {MAX_TOML_BYTES} bytes; "
                               "it holds a few numbers (Table 2.1)")
-        try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            raise HeliMjError(f"parameter file {path} does not exist") from None
-        except IsADirectoryError:
-            raise HeliMjError(f"parameter file {path} is a directory") from None
-        except OSError as e:
-            raise HeliMjError(f"parameter file {path} cannot be read: {e.strerror}") from None
+        raw = read_small_file(path, "parameter file", HeliMjError)
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as e:
