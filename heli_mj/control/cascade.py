@@ -57,6 +57,13 @@ REALISTIC_CASCADE = CascadeConfig(
 )
 
 
+def cascade_for(realistic_actuators: bool) -> CascadeConfig:
+    """The cascade flown unless one is chosen: the landing's default with ideal actuators, the
+    one redesigned for the flapping lag with realistic ones (the thesis's gains are unstable
+    with the lag, and the redesign needs it: heli_mj.control.margins)."""
+    return REALISTIC_CASCADE if realistic_actuators else CascadeConfig()
+
+
 class Differentiator:
     """s / (1 + T s)^2 per channel, discretized with scipy (bilinear) at the control rate."""
 

@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from heli_mj.campaign.config import BACKENDS, CampaignConfig
-from heli_mj.control.cascade import REALISTIC_CASCADE
+from heli_mj.control.cascade import cascade_for
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.files import read_small_file
 from heli_mj.missions.hover_config import HoverConfig
@@ -529,11 +529,9 @@ def load(path: str | Path | None = None, *, preset_name: str | None = None,
         return obj
 
     landing = layered(preset(name), "landing")
-    # realistic actuators flown by the cascade redesigned for them unless a cascade was given
-    # (as `presets.preset` does): the thesis's gains are unstable with the flapping lag
-    given_cascade = any("cascade" in layer.get("landing", {}) for layer in (file, cli))
-    if landing.actuators.realistic and not given_cascade:
-        landing = dataclasses.replace(landing, cascade=REALISTIC_CASCADE)
+    # the cascade follows the actuators unless one was given, as in `presets.preset`
+    if not any("cascade" in layer.get("landing", {}) for layer in (file, cli)):
+        landing = dataclasses.replace(landing, cascade=cascade_for(landing.actuators.realistic))
     heli = layered(HeliParams(), "helicopter")
     sc = Scenario(
         preset=name, landing=landing, deck=layered(DeckSpec(), "deck"),

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from heli_mj.control.cascade import REALISTIC_CASCADE, CascadeConfig
+from heli_mj.control.cascade import CascadeConfig, cascade_for
 from heli_mj.errors import ConfigError
 from heli_mj.model.actuators import ActuatorsConfig
 from heli_mj.settings import check_settings, setting
@@ -45,4 +45,4 @@ class HoverConfig:
     def cascade_config(self) -> CascadeConfig:
         if self.cascade is not None:
             return self.cascade
-        return REALISTIC_CASCADE if self.actuators.realistic else CascadeConfig()
+        return cascade_for(self.actuators.realistic)

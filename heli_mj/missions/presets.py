@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from heli_mj.control.cascade import REALISTIC_CASCADE
+from heli_mj.control.cascade import cascade_for
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
@@ -68,8 +68,8 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
                                                      else ActuatorsConfig())
     if act_mode is not None:
         actuators = dataclasses.replace(actuators, mode=act_mode)
-    if actuators.realistic and "cascade" not in overrides:
-        overrides["cascade"] = REALISTIC_CASCADE
+    if "cascade" not in overrides:
+        overrides["cascade"] = cascade_for(actuators.realistic)
     gear_kw = {k: v for k, v in (("mode", overrides.pop("gear_mode", None)),
                                  ("deck_friction", overrides.pop("deck_friction", None)))
                if v is not None}
