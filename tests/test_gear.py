@@ -10,6 +10,7 @@ import dataclasses
 import mujoco
 import numpy as np
 import pytest
+from _deck_helpers import TiltedDeck
 
 from heli_mj import ASSETS_DIR
 from heli_mj.campaign.config import CampaignConfig
@@ -21,7 +22,7 @@ from heli_mj.sim.gear_config import GearConfig
 from heli_mj.sim.loop import BasePilot, Simulation
 from heli_mj.sim.scene import Scene, SceneConfig
 from heli_mj.sim.touchdown import TouchdownConfig, TouchdownJudge
-from heli_mj.world.deck import DeckState, SinusoidDeck
+from heli_mj.world.deck import SinusoidDeck
 
 P = HeliParams()
 MG = P.m * P.g
@@ -33,17 +34,6 @@ class Idle(BasePilot):
 
     def command(self, obs):
         return None
-
-
-class TiltedDeck:
-    """A still deck with a fixed attitude (rad)."""
-
-    def __init__(self, euler):
-        self.euler = np.asarray(euler, dtype=float)
-
-    def state(self, t):
-        z = np.zeros(3)
-        return DeckState(float(t), z, self.euler, z, z, z, z)
 
 
 def drop(h: float, gear: GearConfig = COMPLIANT, timestep: float | None = None, deck=None,

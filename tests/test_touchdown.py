@@ -6,12 +6,13 @@ import json
 
 import numpy as np
 import pytest
+from _deck_helpers import TiltedDeck
 from scipy.optimize import brentq
 
 from heli_mj.sim.loop import BasePilot, Simulation
 from heli_mj.sim.scene import Scene
 from heli_mj.sim.touchdown import TouchdownConfig, TouchdownJudge
-from heli_mj.world.deck import DeckState, SinusoidDeck
+from heli_mj.world.deck import SinusoidDeck
 
 G = 9.81
 
@@ -32,17 +33,6 @@ class IdlePilot(BasePilot):
 
     def on_touchdown(self, t):
         self.told_at = t
-
-
-class TiltedDeck:
-    """A still deck with a fixed attitude (rad)."""
-
-    def __init__(self, euler):
-        self.euler = np.asarray(euler, dtype=float)
-
-    def state(self, t):
-        z = np.zeros(3)
-        return DeckState(float(t), z, self.euler, z, z, z, z)
 
 
 def run_drop(h, deck=None, pos=(0.0, 0.0), euler=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0),
