@@ -59,7 +59,7 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from heli_mj.errors import ConfigError
-from heli_mj.model.dynamics import cross, psi_matrix
+from heli_mj.model.dynamics import cross, psi_inverse, psi_matrix
 from heli_mj.model.state import EUL, NX, POS, RATE, VEL
 from heli_mj.sensing.altimeter import AltimeterConfig
 from heli_mj.sensing.base import GAUSS_MARKOV_ALLAN_PEAK, DeckPose, Measurement
@@ -74,6 +74,7 @@ DP, DV, DTH, DBG, DBA = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), sl
 _I3 = np.eye(3)
 _E3 = np.array([0.0, 0.0, 1.0])
 KINDS = ("gnss", "rtk", "heading", "altimeter", "vision")  # the corrections it understands
+DECK_KINDS = ("rtk", "altimeter", "vision")  # those that need the deck's pose
 
 
 def _skew(v) -> np.ndarray:
@@ -266,7 +267,8 @@ class Ekf:
     """
 
     def __init__(self, config: EkfConfig | None = None, t0: float = 0.0,
-                 x0: np.ndarray | None = None, deck=None):
+                 x0: np.ndarray | None = None, deck=None,
+                 deck_kinds: tuple[str, ...] = DECK_KINDS):
         self.config = cfg = config or EkfConfig()
         self.deck = deck
         x0 = np.zeros(NX) if x0 is None else np.asarray(x0, dtype=float)
@@ -277,6 +279,9 @@ class Ekf:
         self._dt = 1.0 / cfg.predict_rate_hz
         self._iterations = {"vision": max(1, int(cfg.vision_iterations))}
         self._gates = {m: float(chi2.ppf(cfg.gate_probability, m)) for m in range(1, 7)}
+        rates = {"rtk": cfg.rtk.rate_hz, "altimeter": cfg.altimeter.rate_hz,
+                 "vision": cfg.vision.rate_hz}
+        self._deck_rate = sum(rates[k] for k in deck_kinds)  # deck-referenced readings a s
         # process noise per second on (dp, dv, dtheta, db_g, db_a)
         self._q_diag = np.repeat([0.0, cfg.accel_noise ** 2, cfg.gyro_noise ** 2,
                                   cfg.gyro_bias_noise ** 2, cfg.accel_bias_noise ** 2], 3)
@@ -372,11 +377,32 @@ class Ekf:
                 del self._steps[:k], self._times[:k]
 
     # ---- corrections ------------------------------------------------------------------
-    def _deck(self, kind: str, t: float) -> DeckPose:
+    def _deck(self, kind: str, t: float) -> tuple[DeckPose | None, np.ndarray | None]:
+        """The deck reference's pose at t (None while a reference with `ready` is not) and,
+        when the reference states one (`covariance(t)`), the covariance of its (pad position,
+        rotation vector in NED)."""
         if self.deck is None:
             raise ConfigError(f"Ekf got a {kind!r} measurement but has no deck reference; "
                               f"pass deck= (anything with state(t) -> .position, .R)")
-        return self.deck.state(t)
+        if not getattr(self.deck, "ready", True):
+            return None, None  # a reference with nothing to go on yet
+        ds = self.deck.state(t)
+        cov = getattr(self.deck, "covariance", None)
+        if cov is None:
+            return ds, None
+        # the reference's error is shared by every deck-referenced reading within its
+        # correlation time (RTK, altimeter and vision alike): n = correlation_s * (the sum of
+        # their rates) readings per independent reference error, so each carries n times its
+        # variance (together the information of one reading, not of n)
+        C = cov(t) * max(1.0, self._deck_rate * float(getattr(self.deck, "correlation_s", 0.0)))
+        # Euler errors into a rotation vector in NED: R_d Psi^-1 dTheta (eq. 2.18)
+        E = ds.R @ psi_inverse(ds.euler)
+        out = np.zeros((6, 6))
+        out[0:3, 0:3] = C[0:3, 0:3]
+        out[3:6, 3:6] = E @ C[3:6, 3:6] @ E.T
+        out[0:3, 3:6] = C[0:3, 3:6] @ E.T
+        out[3:6, 0:3] = out[0:3, 3:6].T
+        return ds, out
 
     def _model(self, x: np.ndarray, s: _Step, m: Measurement):
         """(innovation, H, R_noise) of measurement m for nominal state x at kept step s, or
@@ -392,6 +418,7 @@ class Ekf:
         ps = p + v * shift
         H = np.zeros((len(m.value), NE))
         kind = m.kind
+        Cd = Jd = None  # the deck reference's covariance and the measurement's Jacobian in it
         if kind == "gnss":
             lever = np.asarray(cfg.gnss.antenna_body, dtype=float)
             wl = cross(omega, lever)
@@ -401,9 +428,14 @@ class Ekf:
             y = m.value - h
         elif kind == "rtk":
             lever = np.asarray(cfg.rtk.antenna_body, dtype=float)
-            ship = ship_antenna_position(self._deck(kind, m.t_valid), cfg.rtk.ship_antenna_deck)
+            deck, Cd = self._deck(kind, m.t_valid)
+            if deck is None:
+                return None
+            ship = ship_antenna_position(deck, cfg.rtk.ship_antenna_deck)
             y = m.value - (ps + R @ lever - ship)
             H[:, DP], H[:, DV], H[:, DTH] = _I3, shift * _I3, -R @ _skew(lever)
+            if Cd is not None:  # the ship antenna through the deck reference's pose
+                Jd = np.hstack([-_I3, _skew(ship - deck.position)])
         elif kind == "heading":
             r00, r10 = R[0, 0], R[1, 0]
             den = r00 * r00 + r10 * r10
@@ -412,7 +444,9 @@ class Ekf:
             H[0, 7] = (-r00 * R[1, 2] + r10 * R[0, 2]) / den
             H[0, 8] = (r00 * R[1, 1] - r10 * R[0, 1]) / den
         elif kind == "altimeter":
-            deck = self._deck(kind, m.t_valid)
+            deck, Cd = self._deck(kind, m.t_valid)
+            if deck is None:
+                return None
             lever = np.asarray(cfg.altimeter.position_body, dtype=float)
             n = deck.R[:, 2]
             d = R[:, 2]
@@ -425,8 +459,13 @@ class Ekf:
             H[0, DP] = -n / D
             H[0, DV] = -shift * n / D
             H[0, DTH] = (nR @ _skew(lever)) / D + N * (nR @ _skew(_E3)) / D ** 2
+            if Cd is not None:  # the plane through the deck reference's pose (n' = n + dth x n)
+                r = deck.position - ps - R @ lever
+                Jd = np.concatenate([n / D, cross(n, r) / D - N * cross(n, d) / D ** 2])[None]
         elif kind == "vision":
-            deck = self._deck(kind, m.t_valid)
+            deck, Cd = self._deck(kind, m.t_valid)
+            if deck is None:
+                return None
             vc = cfg.vision
             R_ct, t_ct = tag_in_camera(ps, R, deck, vc.camera, vc.tag)
             R_meas = Rotation.from_rotvec(m.value[3:]).as_matrix()
@@ -439,9 +478,17 @@ class Ekf:
             H[0:3, DV] = -shift * Rbc_T_RT
             H[0:3, DTH] = R_BODY_CAM.T @ _skew(R.T @ (p_tag - ps))
             H[3:6, DTH] = -R_ct.T @ R_BODY_CAM.T
+            if Cd is not None:  # the tag's pose in the camera through the deck reference's
+                Jd = np.zeros((6, 6))
+                Jd[0:3, 0:3] = Rbc_T_RT
+                Jd[0:3, 3:6] = -Rbc_T_RT @ _skew(p_tag - deck.position)
+                Jd[3:6, 3:6] = R_ct.T @ Rbc_T_RT
         else:
             return None
-        return y, H, m.covariance
+        if Cd is None:
+            return y, H, m.covariance
+        # the reference's uncertainty folded into the measurement noise: J_deck C J_deck^T
+        return y, H, m.covariance + Jd @ Cd @ Jd.T
 
     def _update(self, s: _Step, m: Measurement) -> None:
         st = self.stats[m.kind]

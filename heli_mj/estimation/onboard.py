@@ -22,22 +22,34 @@ EKF fed by the sensors of `heli_mj.sensing`). `Onboard` is the realistic one, pl
   altimeter's skid clearance, the weight-on-skids switches, the latest tag pose and ship
   message, and every sensor's latest reading.
 
-The EKF's deck reference (RTK, altimeter, vision) is the deck motion itself (the deck oracle,
-until a deck predictor takes its place). `errors` keeps the estimation error (truth minus
-estimate) at every tick, for `summary`.
+The pilot never reads the true deck. The EKF's deck reference (RTK's ship antenna, the
+altimeter's deck plane, the tag's pose) is a `ShipReference`: a smoothed fit of the ship data
+link's messages as they arrive (the one link the pilot's deck predictor is fed, when `ship_link`
+is the feed's tap), whose standard deviation the filter adds to those readings' noise; the
+observation's `deck` and the altimeter's skid clearance use the same reference. The filter
+starts from the flight's start state plus a seeded draw from its stated initial spreads
+(`SensingConfig.init_*_std`), not from the start state itself. `errors` keeps the estimation
+error (truth minus estimate) at every tick, and `rel_errors` the error of the helicopter's
+position and velocity relative to the pad (the truth's relative to the true deck, the
+estimate's relative to the reference), for `summary`; the truth the loop hands `perceive` goes
+only into the truth-fed sensors and into these two records.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import zlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from heli_mj.estimation.ekf import Ekf, EkfConfig, Estimate
+from heli_mj.errors import ConfigError
+from heli_mj.estimation.ekf import DECK_KINDS, Ekf, EkfConfig, Estimate, quat_from_euler
+from heli_mj.estimation.ship_reference import ShipReference
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, RATE, VEL
 from heli_mj.sensing import gnss as G
@@ -49,9 +61,13 @@ from heli_mj.sensing.skids import SkidsConfig, WeightOnSkids
 from heli_mj.sensing.vision import TagCamera, VisionConfig
 from heli_mj.settings import check_settings, setting
 from heli_mj.sim.observation import Observation
+from heli_mj.world.deck import DeckState
 
 SENSING_MODES = ("perfect", "realistic")
 SHIP_LINK = ShipLinkConfig()  # the ship's data link of a realistic flight (its defaults)
+# s of ship data-link messages before the flight's start the onboard reference takes (the link
+# is received before the run: at the start the reference has a full fit window)
+REFERENCE_LEAD_S = 1.0
 VISION_MODES = ("off", "model", "render")
 # the columns of the IMU rows `observe_block` hands to `Imu.sample_block`: gyro, then the
 # step-corrected accelerometer (FLU)
@@ -108,8 +124,11 @@ class SensingConfig:
 class Onboard:
     """The sensors and the EKF of one flight (see the module docstring). `scene` must have
     been built with `SceneConfig(flight_sensors=True)`. `ship_link`: the ship's data link
-    (its seed is replaced by the sensors'), a link already made (anything with `poll(t)`, e.g.
-    the deck feed's `DeckFeed.tap()`: one link for the pilot and its predictor), or None."""
+    (its seed is replaced by the sensors'; sampled from `REFERENCE_LEAD_S` before t0), or a
+    link already made (anything with `poll(t)` and the link's `config`, e.g. the deck feed's
+    `DeckFeed.tap(t0 - REFERENCE_LEAD_S)`: one link for the pilot and its predictor). `deck`
+    (the truth) feeds only the ship's own link when one is made here; the pilot's filter reads
+    the link's messages (`reference`)."""
 
     def __init__(self, cfg: SensingConfig, scene, deck, x0: np.ndarray, t0: float = 0.0,
                  seed: int = 0, listeners=(), keep: bool = False,
@@ -135,9 +154,17 @@ class Onboard:
             self.truth_sensors["vision"] = RenderedTagCamera(cfg.camera, scene, s)
         # the ship's motion reference unit, radioed over the data link (read by the pilot and
         # the deck predictors, not by the helicopter's filter)
-        self.ship_link = (ShipLink(deck, dataclasses.replace(ship_link, seed=s), t0)
+        if ship_link is None:
+            raise ConfigError("Onboard needs the ship data link (ship_link=None): the filter's "
+                              "deck reference is built from its messages; pass a "
+                              "ShipLinkConfig or a link with poll(t)")
+        self.ship_link = (ShipLink(deck, dataclasses.replace(ship_link, seed=s),
+                                   t0 - REFERENCE_LEAD_S)
                           if isinstance(ship_link, ShipLinkConfig) else ship_link)
+        self.t0 = float(t0)
         self.latest_ship = None
+        # the deck as the helicopter knows it: the link's messages, fitted
+        self.reference = ShipReference(getattr(self.ship_link, "config", None))
         # taps(t, measurements, ship messages, observation, x_true) after each tick's
         # perception, e.g. a log writer; they must not change what they are given
         self.taps: list = []
@@ -153,13 +180,19 @@ class Onboard:
                                                          js.normal.tolist(), strict=True)}
                 if js is not None else {})
         self._skid_cols = [cols.get(name, (None, ())) for name in cfg.skids.names]
-        self.x0 = np.array(x0, dtype=float)  # the state the filter starts from
-        self.ekf = Ekf(cfg.ekf_config(), t0, self.x0.copy(), deck=deck)
+        self.x0 = np.array(x0, dtype=float)  # the flight's start state (the truth)
+        # the filter's start: x0 plus a draw from its own initial spreads
+        self.x_init = initial_estimate(cfg, self.x0, s)
+        deck_kinds = tuple(k for k in DECK_KINDS if k in self.truth_sensors or k == "altimeter")
+        self.ekf = Ekf(cfg.ekf_config(), t0, self.x_init.copy(), deck=self.reference,
+                       deck_kinds=deck_kinds)
         self.estimate: Estimate | None = None
         self.latest: dict[str, Measurement] = {}  # the latest reading of every sensor
         self._arrived: list[Measurement] = []
         self._accel_prev: np.ndarray | None = None  # the last physics step's accelerometer (FLU)
         self.errors: list[tuple[float, np.ndarray]] = []  # (t, (dp, dv, dTheta (rad)))
+        # (t, (dp, dv)) of the position and velocity relative to the pad
+        self.rel_errors: list[tuple[float, np.ndarray]] = []
         self.listeners = tuple(listeners)  # told `on_touchdown(t)` by the skid switches
         self.t_weight_on_skids: float | None = None
         self.keep = keep  # keep (t, estimate, true 12-state) of every tick in `history`
@@ -249,7 +282,7 @@ class Onboard:
             elif kind == "vision":
                 ms += s.sample(t, p, R, deck)
         self._arrived = []
-        ship = self.ship_link.poll(t) if self.ship_link is not None else []
+        ship = self.ship_link.poll(t)
         obs = self.observe(t, ms, deck, ship)
         x = obs.x
         if self.keep:
@@ -260,21 +293,41 @@ class Onboard:
         self.errors.append((t, np.array(
             [xt[0] - xe[0], xt[1] - xe[1], xt[2] - xe[2], xt[3] - xe[3], xt[4] - xe[4],
              xt[5] - xe[5], wrap(xt[6] - xe[6]), wrap(xt[7] - xe[7]), wrap(xt[8] - xe[8])])))
+        od = obs.deck
+        if od is not None:  # relative to the pad: (truth - true deck) - (estimate - reference)
+            self.rel_errors.append((t, np.concatenate([
+                (x_true[POS] - deck.position) - (x[POS] - od.position),
+                (x_true[VEL] - deck.velocity) - (x[VEL] - od.velocity)])))
+        if ship and ship[0].t_valid < self.t0:  # the messages before the flight: the reference's
+            ship = [m for m in ship if m.t_valid >= self.t0]
         for tap in self.taps:
             tap(t, ms, ship, obs, x_true)
         return obs
 
-    def observe(self, t: float, ms: list[Measurement], deck, ship=()) -> Observation:
+    def observe(self, t: float, ms: list[Measurement], deck=None, ship=()) -> Observation:
         """The observation from the measurements `ms` and ship-link messages `ship` that
-        arrived by t, and the deck state the pilot is given at t: the filter's step (`fuse`),
-        then the latest reading of every sensor. No truth enters here."""
-        x = self.fuse(t, ms)
+        arrived by t: the messages into the deck reference, the filter's step (`fuse`), then
+        the latest reading of every sensor and the reference's deck at t (`deck`, the truth,
+        is not read: kept for the callers' signature). No truth enters here."""
         for msg in ship:
+            self.reference.add(msg)
             self.latest_ship = msg
+        x = self.fuse(t, ms)
         est = self.estimate
+        ref = self.reference
+        if ref.ready:
+            deck = ref.state(t)
+        elif self.latest_ship is not None:  # fewer messages than a fit: the newest as it is
+            msg = self.latest_ship
+            z = np.zeros(3)
+            deck = DeckState(t=t, position=msg.position, euler=msg.euler,
+                             velocity=msg.velocity, euler_rate=msg.euler_rate,
+                             acceleration=z, euler_acc=z)
+        else:
+            deck = None  # no message yet: no deck known
         latest = self.latest
         alt = latest.get("altimeter")
-        if alt is None:
+        if alt is None or deck is None:
             h = math.nan
         else:
             h = skid_clearance_from_range(float(alt.value[0]), est.R, deck.normal_up,
@@ -304,19 +357,39 @@ class Onboard:
         return est.x.copy()
 
     def summary(self, t_end: float, window_s: float = 2.0) -> dict:
-        """RMS estimation errors over the `window_s` seconds before `t_end`: position and
-        velocity (relative to the deck, whose motion the filter is given: the helicopter's own
-        errors) and attitude (deg)."""
+        """RMS estimation errors over the `window_s` seconds before `t_end`: the position and
+        velocity of the helicopter relative to the pad (`rel_errors`: the estimate's relative
+        to the deck reference against the truth's relative to the true deck) and the attitude
+        (deg)."""
         rows = [e for t, e in self.errors if t_end - window_s <= t <= t_end]
-        if not rows:
+        rel = [e for t, e in self.rel_errors if t_end - window_s <= t <= t_end]
+        if not rows or not rel:
             return {"rel_pos_rms_m": None, "rel_vel_rms_m_s": None, "att_rms_deg": None}
-        e = np.array(rows)
+        e, r = np.array(rows), np.array(rel)
 
         def rms(a):
             return math.sqrt(float(np.mean(np.sum(a * a, axis=1))))
 
-        return {"rel_pos_rms_m": rms(e[:, 0:3]), "rel_vel_rms_m_s": rms(e[:, 3:6]),
+        return {"rel_pos_rms_m": rms(r[:, 0:3]), "rel_vel_rms_m_s": rms(r[:, 3:6]),
                 "att_rms_deg": math.degrees(rms(e[:, 6:9]))}
+
+
+def initial_estimate(cfg: SensingConfig, x0: np.ndarray, seed: int) -> np.ndarray:
+    """The filter's initial 12-state: the start state x0 with position, velocity and attitude
+    each moved by a draw from the filter's stated initial spreads (`init_position_std`,
+    `init_velocity_std`, `init_attitude_std_deg`; the attitude as R_true = R_est Exp(dtheta),
+    the filter's error convention), seeded by `seed` on a stream of its own."""
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), zlib.crc32(b"ekf_init")]))
+    d = rng.standard_normal(9)
+    x = np.array(x0, dtype=float)
+    x[POS] += cfg.init_position_std * d[0:3]
+    x[VEL] += cfg.init_velocity_std * d[3:6]
+    q = quat_from_euler(x[EUL])
+    R_est = Rotation.from_quat([q[1], q[2], q[3], q[0]]) * Rotation.from_rotvec(
+        -math.radians(cfg.init_attitude_std_deg) * d[6:9])
+    psi, theta, phi = R_est.as_euler("ZYX")
+    x[EUL] = (phi, theta, psi)
+    return x
 
 
 class _EstimatedObservation(Observation):

@@ -13,7 +13,7 @@ import numpy as np
 
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.deck import DeckFeed, DeckPredictor, make_predictor
-from heli_mj.estimation.onboard import Onboard
+from heli_mj.estimation.onboard import REFERENCE_LEAD_S, Onboard
 from heli_mj.missions.landing_config import (  # noqa: F401 - the landing's public names
     DEFAULT_PLANNER,
     PLANNERS,
@@ -142,7 +142,7 @@ def build_landing(
     # one ship data link: the observation's ship readings are the messages the predictor gets
     onboard = (Onboard(sensing, scene, deck, x0, float(scene.data.time), seed=cfg.seed,
                        listeners=told, keep=keep_history,
-                       ship_link=feed.tap(float(scene.data.time)))
+                       ship_link=feed.tap(float(scene.data.time) - REFERENCE_LEAD_S))
                if sensing.realistic else None)
     judge = TouchdownJudge(scene, cfg.judge, listeners=[] if onboard else told)
     watch = _WaveOffWatch(pilot) if isinstance(pilot, LandingPilot) else None

@@ -1,0 +1,150 @@
+"""The deck as the helicopter knows it now: a smoothed fit of the ship data link's messages.
+
+The EKF's RTK baseline (the ship's antenna), laser altimeter (the deck plane) and tag camera
+(the tag's pose) each need the deck's pose at the measurement's time of validity. The helicopter
+never sees the true deck: what it has are the ship's motion reference unit's messages
+(`heli_mj.sensing.ship_link`: pad position, Euler angles, velocity and body rates, 25 Hz, 50 ms
+late, 5 cm / 0.1 deg / 0.1 m/s noise). `ShipReference` is fed every message as it arrives
+(`add`) and answers `state(t)` for any t near the newest message: per degree of freedom
+(x, y, z, phi, theta, psi) a local weighted least-squares fit of a quadratic in (t_k - t) to
+the values and the rates of the messages in a `window_s` window about t (the newest
+`window_s` when t is within half a window of the newest message, so a time newer than the
+newest message is extrapolated with the fitted rate and acceleration), each row weighted by
+the link's stated noise (the Euler rates' from the body rates through Psi of eq. 2.19). The
+fit's covariance (A^T W A)^-1 gives the standard deviation of the fitted pose at t (`std(t)`,
+`covariance(t)`), which grows with the extrapolation; `Ekf` folds it into the measurement
+noise of RTK, altimeter and vision.
+
+Why this rather than the deck predictor's estimate at t: the predictor is also fed the pilot's
+relative readings (`heli_mj.estimation.deck.relative`), which are residuals against this
+filter's own estimate; a filter referenced to it would close a loop through its own output
+(its errors fed back as deck motion). The link alone is independent of the helicopter.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from heli_mj.errors import ConfigError
+from heli_mj.model.dynamics import psi_matrix
+from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
+from heli_mj.world.deck import DeckState
+
+DEGREE = 2  # the local polynomial: pose, rate and acceleration at t
+_NP = DEGREE + 1
+
+
+def _wrap(a):
+    return (np.asarray(a) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class ShipReference:
+    """The deck's pose from the ship data link (see the module docstring). `link`: the
+    link's config (its noise figures weight the fit); `window_s`: the span of messages a fit
+    uses (s); `keep_s`: how long messages are kept (s)."""
+
+    def __init__(self, link: ShipLinkConfig | None = None, window_s: float = 0.5,
+                 keep_s: float = 3.0):
+        if not (isinstance(window_s, int | float) and math.isfinite(window_s)
+                and window_s > 0):
+            raise ConfigError(f"ShipReference window_s={window_s!r} must be a number > 0 (s)")
+        if not (isinstance(keep_s, int | float) and math.isfinite(keep_s)
+                and keep_s >= window_s):
+            raise ConfigError(f"ShipReference keep_s={keep_s!r} must be >= window_s "
+                              f"({window_s} s)")
+        self.link = link if link is not None else ShipLinkConfig()
+        self.window_s = float(window_s)
+        # the integral time scale of the fit's error: fits a window apart share no message
+        # (their errors are independent) and the correlation falls about linearly in between
+        # (measured on eq. 6.1's deck: 0.36-0.43 at a quarter of a 0.5 s window, 0 at a full)
+        self.correlation_s = 0.5 * self.window_s
+        self.keep_s = float(keep_s)
+        self._w_pose = 1.0 / np.maximum(np.concatenate(
+            [self.link.position_std_m, self.link.euler_std_rad]), 1e-9) ** 2
+        self._omega_var = np.asarray(self.link.omega_std_radps, dtype=float) ** 2
+        self._vel_var = np.asarray(self.link.velocity_std_mps, dtype=float) ** 2
+        self._msgs: deque[ShipLinkMessage] = deque()
+        self._times: deque[float] = deque()
+        self._cache: dict[float, tuple[DeckState, np.ndarray]] = {}
+        self.n_messages = 0
+
+    @property
+    def ready(self) -> bool:
+        """Enough messages for a fit (at least the polynomial's coefficients' worth)."""
+        return len(self._msgs) >= _NP
+
+    @property
+    def t_newest(self) -> float:
+        return self._times[-1] if self._times else -math.inf
+
+    def add(self, msg: ShipLinkMessage) -> None:
+        """One message as it arrives (in order of arrival, as the link delivers them)."""
+        self._msgs.append(msg)
+        self._times.append(float(msg.t_valid))
+        self.n_messages += 1
+        while self._times and self._times[0] < self._times[-1] - self.keep_s:
+            self._times.popleft()
+            self._msgs.popleft()
+        self._cache.clear()
+
+    def state(self, t: float) -> DeckState:
+        """The fitted deck state at t (pose, rates and accelerations: the quadratic's)."""
+        return self._fit(float(t))[0]
+
+    def std(self, t: float) -> np.ndarray:
+        """(6,) standard deviation of the fitted pose at t: (x, y, z) m, (phi, theta, psi)
+        rad."""
+        return np.sqrt(self._fit(float(t))[1])
+
+    def covariance(self, t: float) -> np.ndarray:
+        """6 x 6 covariance of the fitted (pad position, Euler angles) at t (diagonal: the
+        degrees of freedom are fitted apart)."""
+        return np.diag(self._fit(float(t))[1])
+
+    def _fit(self, t: float) -> tuple[DeckState, np.ndarray]:
+        key = round(t, 9)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        if not self.ready:
+            raise ConfigError(f"ShipReference has {len(self._msgs)} ship data-link messages, "
+                              f"needs {_NP} before the deck can be referenced (t = {t:.3f} s)")
+        W = self.window_s
+        newest = self._times[-1]
+        lo = min(t - 0.5 * W, newest - W)
+        hi = max(t + 0.5 * W, lo + W)
+        msgs = [m for m, tk in zip(self._msgs, self._times, strict=True) if lo <= tk <= hi]
+        if len(msgs) < _NP:  # far from every message: the newest ones
+            msgs = list(self._msgs)[-_NP:]
+        tau = np.array([m.t_valid for m in msgs]) - t
+        pose = np.array([np.concatenate([m.position, m.euler]) for m in msgs])
+        ref_psi = pose[-1, 5]
+        pose[:, 5] = ref_psi + _wrap(pose[:, 5] - ref_psi)  # yaw continuous about the newest
+        rate = np.array([np.concatenate([m.velocity, m.euler_rate]) for m in msgs])
+        # the Euler rates' noise: Psi (eq. 2.19) of the newest attitude times the body rates'
+        Psi = psi_matrix(msgs[-1].euler)
+        w_rate = 1.0 / np.maximum(np.concatenate(
+            [self._vel_var, (Psi * Psi) @ self._omega_var]), 1e-18)
+        # design matrices of the quadratic c0 + c1 tau + c2 tau^2 and of its derivative
+        Ap = np.vander(tau, _NP, increasing=True)
+        Av = np.zeros_like(Ap)
+        for j in range(1, _NP):
+            Av[:, j] = j * tau ** (j - 1)
+        Gp, Gv = Ap.T @ Ap, Av.T @ Av
+        bp, bv = Ap.T @ pose, Av.T @ rate  # (3, 6)
+        N = self._w_pose[:, None, None] * Gp + w_rate[:, None, None] * Gv  # (6, 3, 3)
+        rhs = self._w_pose[None, :] * bp + w_rate[None, :] * bv
+        cov = np.linalg.inv(N)  # the fit's covariance per degree of freedom
+        c = np.einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
+        var = cov[:, 0, 0].copy()
+        ds = DeckState(t=t, position=c[0:3, 0].copy(), euler=c[3:6, 0].copy(),
+                       velocity=c[0:3, 1].copy(), euler_rate=c[3:6, 1].copy(),
+                       acceleration=2.0 * c[0:3, 2], euler_acc=2.0 * c[3:6, 2])
+        out = (ds, var)
+        if len(self._cache) > 256:
+            self._cache.clear()
+        self._cache[key] = out
+        return out
