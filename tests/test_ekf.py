@@ -34,7 +34,7 @@ from heli_mj.sensing.gnss import GnssConfig, HeadingConfig, RtkConfig
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.synthetic import SmoothFlight, fly, rms, sample_all, sensor_suite
 from heli_mj.sensing.vision import VisionConfig
-from heli_mj.world.deck import SinusoidDeck
+from heli_mj.world.deck import DeckState, SinusoidDeck
 
 FLIGHT = SmoothFlight()
 DECK = SinusoidDeck(scale=0.3)  # a moving, tilting deck under the flight
@@ -104,16 +104,19 @@ def _noise_free_suite():
 
 
 @pytest.mark.parametrize("t", [1.3, 7.9])
-def test_measurement_models_match_the_sensors_and_their_jacobians(t):
+@pytest.mark.parametrize("deck_error_std", [0.0, 0.02])
+def test_measurement_models_match_the_sensors_and_their_jacobians(t, deck_error_std):
     """At the true state every noise-free reading is predicted exactly, and each H is the
-    derivative of the prediction w.r.t. the error state (central differences)."""
+    derivative of the prediction w.r.t. the error state (central differences), the deck
+    reference's pad error included when it is a state."""
     cfg = EkfConfig(gnss=GnssConfig(antenna_body=(0.3, -0.1, -0.2)),
-                    rtk=RtkConfig(antenna_body=(0.3, -0.1, -0.2)))
+                    rtk=RtkConfig(antenna_body=(0.3, -0.1, -0.2)),
+                    deck_error_std=deck_error_std)
     ekf = Ekf(cfg, 0.0, deck=DECK)
     tr = FLIGHT.truth(t)
     ms = sample_all(_noise_free_suite(), tr, DECK.state(t))
     assert sorted(m.kind for m in ms) == ["altimeter", "gnss", "heading", "rtk", "vision"]
-    x = np.concatenate([tr.position, tr.velocity, quat_from_euler(tr.euler), np.zeros(6)])
+    x = np.concatenate([tr.position, tr.velocity, quat_from_euler(tr.euler), np.zeros(9)])
     dt = 0.01
     step = _Step(t, x, np.eye(NE), tr.omega * dt, np.zeros(3), dt)  # omega for the lever arm
     for m in ms:
@@ -127,6 +130,82 @@ def test_measurement_models_match_the_sensors_and_their_jacobians(t):
             lo = ekf._model(_inject(x, -d), step, m)[0]
             Hn[:, i] = -(hi - lo) / 2e-6  # y = z - h: dy = -H dx
         np.testing.assert_allclose(H, Hn, atol=2e-6, err_msg=m.kind)
+        in_deck = deck_error_std > 0 and m.kind in ("rtk", "altimeter", "vision")
+        assert (np.abs(H[:, 15:18]).max() > 0.1) == in_deck, m.kind
+
+
+class _DeckWithSigma:
+    """A deck reference with a stated covariance of (pad position, Euler angles), its pose
+    moved by `delta` (the same six)."""
+
+    correlation_s = 0.0  # no inflation: the folded noise is J C J^T itself
+
+    def __init__(self, C, delta=None):
+        self.C, self.delta = C, np.zeros(6) if delta is None else np.asarray(delta, float)
+
+    def state(self, t):
+        ds = DECK.state(t)
+        return DeckState(t=ds.t, position=ds.position + self.delta[:3],
+                         euler=ds.euler + self.delta[3:], velocity=ds.velocity,
+                         euler_rate=ds.euler_rate, acceleration=ds.acceleration,
+                         euler_acc=ds.euler_acc)
+
+    def covariance(self, t):
+        return self.C
+
+
+@pytest.mark.parametrize("t", [1.3, 7.9])
+@pytest.mark.parametrize("pad_state", [False, True])
+def test_the_deck_references_sigma_is_folded_into_the_deck_readings_noise(t, pad_state):
+    """RTK, altimeter and vision against a deck reference that states its covariance C: the
+    noise the filter uses is the reading's own plus J C J^T, J the derivative of the
+    predicted reading w.r.t. the reference's pad position and Euler angles (central
+    differences); with the pad's error a state of the filter, the attitude's part only.
+    GNSS and heading, which need no deck, are left as they are."""
+    C = np.diag([0.02, 0.03, 0.015, 0.004, 0.006, 0.003]) ** 2
+    cfg = EkfConfig(deck_error_std=0.02 if pad_state else 0.0)
+    tr = FLIGHT.truth(t)
+    ms = sample_all(_noise_free_suite(), tr, DECK.state(t))
+    x = np.concatenate([tr.position, tr.velocity, quat_from_euler(tr.euler), np.zeros(9)])
+    step = _Step(t, x, np.eye(NE), tr.omega * 0.01, np.zeros(3), 0.01)
+    folded = Ekf(cfg, 0.0, deck=_DeckWithSigma(C))
+    for m in ms:
+        _, _, Rn = folded._model(x, step, m)
+        if m.kind in ("gnss", "heading"):
+            np.testing.assert_array_equal(Rn, m.covariance)
+            continue
+        J = np.empty((len(m.value), 6))
+        for i in range(6):
+            d = np.zeros(6)
+            d[i] = 1e-6
+            hi = Ekf(cfg, 0.0, deck=_DeckWithSigma(C, d))._model(x, step, m)[0]
+            lo = Ekf(cfg, 0.0, deck=_DeckWithSigma(C, -d))._model(x, step, m)[0]
+            J[:, i] = (hi - lo) / 2e-6
+        Cf = C.copy()
+        if pad_state:
+            Cf[0:3, :] = Cf[:, 0:3] = 0.0
+        want = m.covariance + J @ Cf @ J.T
+        np.testing.assert_allclose(Rn, want, rtol=1e-4, atol=1e-12, err_msg=m.kind)
+        added = np.diag(Rn - m.covariance)
+        assert np.all(added >= 0) and added.max() > 0, m.kind
+
+
+def test_a_reference_correlated_over_time_counts_every_deck_reading_in_it():
+    """A reference whose error is correlated over correlation_s: each deck reading's share
+    of it is n = correlation_s * (the deck readings' rates summed) times its variance."""
+    C = np.diag([0.02, 0.02, 0.02, 0.001, 0.001, 0.001]) ** 2
+    ref = _DeckWithSigma(C)
+    ref.correlation_s = 0.25
+    t = 2.0
+    tr = FLIGHT.truth(t)
+    m = next(m for m in sample_all(_noise_free_suite(), tr, DECK.state(t)) if m.kind == "rtk")
+    x = np.concatenate([tr.position, tr.velocity, quat_from_euler(tr.euler), np.zeros(9)])
+    step = _Step(t, x, np.eye(NE), tr.omega * 0.01, np.zeros(3), 0.01)
+    one = _DeckWithSigma(C)
+    base = Ekf(EkfConfig(), 0.0, deck=one)._model(x, step, m)[2] - m.covariance
+    for kinds, n in ((("rtk", "altimeter", "vision"), 0.25 * 80.0), (("rtk",), 0.25 * 10.0)):
+        Rn = Ekf(EkfConfig(), 0.0, deck=ref, deck_kinds=kinds)._model(x, step, m)[2]
+        np.testing.assert_allclose(Rn - m.covariance, n * base, rtol=1e-9)
 
 
 def _flight(cfg: EkfConfig, seed: int, seconds: float, kinds=ALL, **sensor_cfgs):

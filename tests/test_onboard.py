@@ -13,7 +13,8 @@ from scipy.stats import chi2
 
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.ekf import Ekf, EkfConfig, estimation_error, nees
-from heli_mj.estimation.onboard import Onboard, SensingConfig
+from heli_mj.estimation.onboard import Onboard, SensingConfig, initial_estimate
+from heli_mj.estimation.ship_reference import ShipReference
 from heli_mj.missions import landing as landing_mod
 from heli_mj.missions.landing import LandingConfig, fly_sim, make_deck_feed
 from heli_mj.missions.landing_pilot import LandingPilot
@@ -24,6 +25,7 @@ from heli_mj.sensing.base import DropoutConfig
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.vision import VisionConfig
 from heli_mj.sim.scene import FLIGHT_SENSORS, Scene, SceneConfig
+from heli_mj.world.deck import SinusoidDeck
 
 
 class _Recording(Onboard):
@@ -131,14 +133,23 @@ def test_ekf_consistent_over_the_landing(realistic_run):
     assert lo < np.mean(samples) < hi, (np.mean(samples), lo, hi)
 
 
-def _fresh_pilot_and_onboard(sim, pilot0, cfg):
+# a deck nothing like the one flown (another phase, amplitudes and mean): what the pilot's
+# side is handed as "the deck" in the replays below
+WRONG_DECK = SinusoidDeck(dt_pf=2.1, scale=0.6, mean_position=(0.3, -0.2, 0.1))
+
+
+def _fresh_pilot_and_onboard(sim, pilot0, cfg, onboard_deck=None):
+    """A new pilot and onboard sensing for a replay. The pilot's deck predictor is fed by a
+    new ship data link sampling the flown deck (the ship's side, seeded as in the run); the
+    onboard sensing is handed `onboard_deck` (default the flown deck) as the deck."""
     deck = sim.deck
-    x0 = sim.perception.x0  # the known start both the filter and the planner begin from
+    x0 = sim.perception.x0  # the known start the planner begins from
     dt = sim.scene.timestep * cfg.control_every
     feed = make_deck_feed(cfg, deck)
     feed.warm_up(0.0)
     pilot = LandingPilot(pilot0.params, cfg, deck, dt, predicted=feed.deck())
-    ob = Onboard(cfg.sensing, sim.scene, deck, x0, 0.0, seed=cfg.seed, listeners=[pilot])
+    ob = Onboard(cfg.sensing, sim.scene, deck if onboard_deck is None else onboard_deck, x0,
+                 0.0, seed=cfg.seed, listeners=[pilot])
     pilot.start(x0)
     return pilot, ob, feed
 
@@ -154,19 +165,59 @@ def _same_commands(got, commands):
 
 
 def test_commands_depend_on_the_truth_only_through_the_sensors(realistic_run):
-    """Replay the recorded sensor readings into a fresh filter and a fresh pilot with no truth
-    at all (the deck's motion is the EKF's deck reference; the pilot's deck predictor is fed
-    the ship data link's messages as in the run): the same commands."""
+    """Replay the recorded sensor readings and ship data-link messages into a fresh filter
+    and a fresh pilot, the onboard sensing handed a wrong deck (`WRONG_DECK`, as its deck
+    motion and as every tick's deck state): the same commands. (With the true deck as the
+    filter's deck reference, as before the ship reference, the wrong deck moved every RTK,
+    altimeter and vision prediction by centimetres to a metre and the commands differed.)"""
     r, pilot0, sim, commands = realistic_run
     cfg = preset("realistic")
     fed = sim.perception.fed
-    pilot, ob, feed = _fresh_pilot_and_onboard(sim, pilot0, cfg)
+    pilot, ob, feed = _fresh_pilot_and_onboard(sim, pilot0, cfg, onboard_deck=WRONG_DECK)
     got = []
     for t, ms, ship in fed:
-        obs = ob.observe(t, ms, sim.deck.state(t), ship)
+        obs = ob.observe(t, ms, WRONG_DECK.state(t), ship)
         feed.poll(t)  # what the loop's deck feed had taken by this tick
         got.append((t, pilot.command(obs)))
     _same_commands(got, commands)
+
+
+def test_the_filters_deck_is_the_ship_links_not_the_true_deck(realistic_run):
+    """The filter's deck reference is the onboard `ShipReference` fed the ship data link (the
+    messages the pilot's predictor gets, from 1 s before the start). Replayed into a fresh
+    reference, those messages give at every tick (50-90 ms after the newest message) a deck
+    within its stated sigma of the true deck: rms of error / sigma 0.7-1.3 per degree of
+    freedom, never the true deck itself."""
+    r, _, sim, _ = realistic_run
+    ob = sim.perception
+    assert ob.ekf.deck is ob.reference and ob.reference.n_messages > 300
+    assert min(m.t_valid for _, _, ship in ob.fed for m in ship) < ob.t0 - 0.9
+    ref = ShipReference(ob.ship_link.config)
+    z = []
+    for t, _, ship in ob.fed:
+        for m in ship:
+            ref.add(m)
+        tr, ds = sim.deck.state(t), ref.state(t)
+        z.append(np.concatenate([ds.position - tr.position, ds.euler - tr.euler]) / ref.std(t))
+    z = np.sqrt(np.mean(np.square(z), axis=0))
+    assert np.all((0.7 < z) & (z < 1.3)), z
+    assert len(ob.rel_errors) == len(ob.errors)  # a deck known from the first tick on
+
+
+def test_the_filter_starts_from_a_draw_about_the_start_state(realistic_run):
+    """The filter's initial estimate is the start state moved by a seeded draw from its own
+    initial spreads (position, velocity, attitude), not the start state itself."""
+    _, _, sim, _ = realistic_run
+    ob = sim.perception
+    cfg = preset("realistic").sensing
+    d = ob.x_init - ob.x0
+    assert np.all(d[POS] != 0.0) and np.all(d[VEL] != 0.0)
+    assert np.abs(d[POS]).max() < 4 * cfg.init_position_std
+    assert np.abs(d[VEL]).max() < 4 * cfg.init_velocity_std
+    dth = np.degrees(np.abs(d[EUL]))
+    assert 0.0 < dth.max() < 4 * cfg.init_attitude_std_deg
+    np.testing.assert_array_equal(initial_estimate(cfg, ob.x0, 0), ob.x_init)
+    assert not np.array_equal(initial_estimate(cfg, ob.x0, 1), ob.x_init)
 
 
 class _Replayer:
@@ -188,8 +239,9 @@ class _Replayer:
 
 def test_a_perturbed_truth_with_the_same_readings_gives_the_same_commands(realistic_run):
     """`Onboard.perceive` with a truth perturbed everywhere (position, velocity, attitude,
-    rates), its sensors handing out the recorded readings: the pilot's commands are the
-    recorded ones, for two different perturbations."""
+    rates, and a wrong deck at a random time), its sensors handing out the recorded
+    readings: the pilot's commands are the recorded ones, for two different perturbations,
+    and so is everything the observation hands the pilot (its deck included)."""
     r, pilot0, sim, commands = realistic_run
     cfg = preset("realistic")
     fed = sim.perception.fed
@@ -209,11 +261,12 @@ def test_a_perturbed_truth_with_the_same_readings_gives_the_same_commands(realis
                 rp.now = ms
             link.now = ship
             x_wrong = truth[t] + rng.normal(0.0, 0.5, 12)
-            obs = ob.perceive(None, t, x_wrong, sim.deck.state(t))
+            obs = ob.perceive(None, t, x_wrong, WRONG_DECK.state(t + rng.normal()))
             assert obs.sensing == "realistic" and obs.P.shape == (12, 12)
             feed.poll(t)
             fields.append((obs.x, obs.P, obs.height_above_deck, obs.weight_on_skids,
-                           None if obs.tag is None else obs.tag.value))
+                           None if obs.tag is None else obs.tag.value, obs.deck.position,
+                           obs.deck.euler, obs.deck.velocity))
             got.append((t, pilot.command(obs)))
         _same_commands(got, commands)
         seen.append(fields)

@@ -1,8 +1,9 @@
 """Error-state extended Kalman filter of the helicopter, with latency compensation.
 
 Nominal state: position p and velocity v (NED), attitude quaternion q (w, x, y, z; body FRD ->
-NED, R(q) the R of eq. 2.10), gyro bias b_g and accelerometer bias b_a (body FRD). Error state
-(15): dp, dv, dtheta, db_g, db_a with the attitude error in body axes, R_true = R Exp(dtheta)
+NED, R(q) the R of eq. 2.10), gyro bias b_g and accelerometer bias b_a (body FRD), and the deck
+reference's pad-position error d_b (NED; see below). Error state (18): dp, dv, dtheta, db_g,
+db_a, dd_b with the attitude error in body axes, R_true = R Exp(dtheta)
 (the "local" error of J. Sola, "Quaternion kinematics for the error-state Kalman filter",
 2017: sec. 5 for the error-state kinematics, sec. 6 for the correction, injection and reset).
 
@@ -18,7 +19,16 @@ Corrections: "gnss" (antenna position and velocity), "rtk" (baseline to the ship
 the camera); the sensor geometry (lever arms, mounts, tag placement) comes from the sensor
 configs held in `EkfConfig`. RTK, altimeter and vision need the deck's pose at the
 measurement's time: a `deck` reference with `state(t) -> DeckPose` (e.g. a
-`heli_mj.world.deck.DeckMotion`, or a deck predictor). Other kinds are ignored.
+`heli_mj.world.deck.DeckMotion`, taken as exact, or the ship data link's
+`heli_mj.estimation.ship_reference.ShipReference`). Other kinds are ignored. A reference that
+states its uncertainty (`covariance(t)` of its pad position and Euler angles, `correlation_s`,
+`ready`) is not taken as exact: with `deck_error_std` > 0 its pad-position error is the state
+d_b, a first-order Gauss-Markov process of that sigma and correlation time
+`deck_error_tau_s` (true pad = reference pad + d_b: RTK, altimeter and vision share it, so
+the filter can tell a jump of the reference from a move of the helicopter, which the IMU
+rules out); the rest of its covariance (all of it without that state) is folded into each
+reading's noise through the reading's Jacobian in the deck's pose, J C J^T, times the number
+of deck-referenced readings within its correlation time (they share that error).
 
 Latency: every filter step is kept for `buffer_s` (state, covariance and its IMU increments).
 A measurement is fused at the kept step nearest its time of validity (within half a step; its
@@ -66,11 +76,13 @@ from heli_mj.sensing.base import GAUSS_MARKOV_ALLAN_PEAK, DeckPose, Measurement
 from heli_mj.sensing.gnss import GnssConfig, RtkConfig, ship_antenna_position, wrap_angle
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_in_camera
+from heli_mj.world.deck import DeckState
 
 PX4_FILTER_PERIOD_S = 0.01  # EKF2's prediction period, the step its noise figures refer to
 _PX4 = math.sqrt(PX4_FILTER_PERIOD_S)
-NE = 15  # error-state size
+NE = 18  # error-state size
 DP, DV, DTH, DBG, DBA = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
+DB = slice(15, 18)  # the deck reference's pad-position error
 _I3 = np.eye(3)
 _E3 = np.array([0.0, 0.0, 1.0])
 KINDS = ("gnss", "rtk", "heading", "altimeter", "vision")  # the corrections it understands
@@ -120,7 +132,7 @@ def _inject(x: np.ndarray, dx: np.ndarray) -> np.ndarray:
     xn = x.copy()
     xn[0:6] += dx[0:6]
     xn[6:10] = _quat_mul_exp(x[6:10], dx[DTH])
-    xn[10:16] += dx[9:15]
+    xn[10:19] += dx[9:18]
     return xn
 
 
@@ -151,6 +163,11 @@ class EkfConfig:
     buffer_s: float = 0.5
     gate_probability: float = 0.9999
     vision_iterations: int = 3  # iterated update: vision's lever (the camera range) bends it
+    # the deck reference's pad-position error as a state: a first-order Gauss-Markov process
+    # of this standard deviation per NED axis (m; 0: the reference is taken as exact) and
+    # correlation time (s)
+    deck_error_std: float = 0.0
+    deck_error_tau_s: float = 0.2
     gnss: GnssConfig = field(default_factory=GnssConfig)
     rtk: RtkConfig = field(default_factory=RtkConfig)
     altimeter: AltimeterConfig = field(default_factory=AltimeterConfig)
@@ -159,13 +176,16 @@ class EkfConfig:
     def __post_init__(self) -> None:
         for name in ("gyro_noise", "accel_noise", "gyro_bias_noise", "accel_bias_noise",
                      "init_position_std", "init_velocity_std", "init_attitude_std",
-                     "init_gyro_bias_std", "init_accel_bias_std"):
+                     "init_gyro_bias_std", "init_accel_bias_std", "deck_error_std"):
             v = getattr(self, name)
             if not (v >= 0 and math.isfinite(v)):
                 raise ConfigError(f"EkfConfig.{name} must be finite and >= 0, got {v!r}")
         if not self.predict_rate_hz > 0 or not self.buffer_s > 0:
             raise ConfigError(f"EkfConfig: predict_rate_hz and buffer_s must be > 0, got "
                               f"{self.predict_rate_hz!r}, {self.buffer_s!r}")
+        if not (self.deck_error_tau_s > 0 and math.isfinite(self.deck_error_tau_s)):
+            raise ConfigError(f"EkfConfig.deck_error_tau_s must be finite and > 0 s, got "
+                              f"{self.deck_error_tau_s!r}")
         if not 0.0 < self.gate_probability < 1.0:
             raise ConfigError(f"EkfConfig.gate_probability must be in (0, 1), got "
                               f"{self.gate_probability!r}")
@@ -190,15 +210,17 @@ class EkfConfig:
     def initial_covariance(self) -> np.ndarray:
         return np.diag(np.repeat(np.array([
             self.init_position_std, self.init_velocity_std, self.init_attitude_std,
-            self.init_gyro_bias_std, self.init_accel_bias_std]) ** 2, 3))
+            self.init_gyro_bias_std, self.init_accel_bias_std, self.deck_error_std]) ** 2, 3))
 
 
 @dataclass(frozen=True)
 class Estimate:
     """What the filter believes at time t: x, the thesis's 12-state (s, v, Theta, omega); the
     nominal quaternion (w, x, y, z, body FRD -> NED); the bias estimates (FRD); P_error, the
-    15 x 15 error-state covariance (dp, dv, dtheta, db_g, db_a) of the latest filter step
-    (shared with the filter: do not modify); and `P`, the 12-state's covariance."""
+    18 x 18 error-state covariance (dp, dv, dtheta, db_g, db_a, and the deck reference's pad
+    error d_b) of the latest filter step (shared with the filter: do not modify); `P`, the
+    12-state's covariance; and `deck_error`, the estimated pad error of the deck reference
+    (true pad = reference pad + deck_error; zero unless `EkfConfig.deck_error_std` > 0)."""
 
     t: float
     x: np.ndarray
@@ -207,6 +229,7 @@ class Estimate:
     accel_bias: np.ndarray
     P_error: np.ndarray
     gyro_sample_var: float = 0.0  # white-noise variance of one gyro sample (rad/s)^2
+    deck_error: np.ndarray | None = None  # the deck reference's estimated pad error (NED, m)
 
     @cached_property
     def R(self) -> np.ndarray:
@@ -259,8 +282,10 @@ class Ekf:
     that arrived since the last call (IMU and the rest, in any order) and returns the
     `Estimate` at t (carried from the latest IMU sample with that sample held).
 
-    x0: the initial 12-state (thesis layout); the biases start at zero with the config's
-    initial covariance. deck: the deck reference RTK, altimeter and vision need. `stats`
+    x0: the initial 12-state (thesis layout); the biases (and the deck error) start at zero
+    with the config's initial covariance. deck: the deck reference RTK, altimeter and vision
+    need (see the module docstring); deck_kinds: the kinds of reading that use it (their
+    rates count the readings sharing its error). `stats`
     counts, per kind, the readings fused, rejected (gate, or no usable model), too old for the
     buffer, or ignored (kinds it does not use); `last_nis` keeps each kind's latest
     normalised innovation squared.
@@ -272,7 +297,7 @@ class Ekf:
         self.config = cfg = config or EkfConfig()
         self.deck = deck
         x0 = np.zeros(NX) if x0 is None else np.asarray(x0, dtype=float)
-        x = np.concatenate([x0[POS], x0[VEL], quat_from_euler(x0[EUL]), np.zeros(6)])
+        x = np.concatenate([x0[POS], x0[VEL], quat_from_euler(x0[EUL]), np.zeros(9)])
         self._steps: list[_Step] = [_Step(float(t0), x, cfg.initial_covariance(),
                                           np.zeros(3), np.zeros(3), 0.0)]
         self._times: list[float] = [float(t0)]
@@ -284,7 +309,8 @@ class Ekf:
         self._deck_rate = sum(rates[k] for k in deck_kinds)  # deck-referenced readings a s
         # process noise per second on (dp, dv, dtheta, db_g, db_a)
         self._q_diag = np.repeat([0.0, cfg.accel_noise ** 2, cfg.gyro_noise ** 2,
-                                  cfg.gyro_bias_noise ** 2, cfg.accel_bias_noise ** 2], 3)
+                                  cfg.gyro_bias_noise ** 2, cfg.accel_bias_noise ** 2, 0.0], 3)
+        self._b_var = cfg.deck_error_std ** 2
         self._F = np.eye(NE)  # the error transition's buffer (see _propagate)
 
         # IMU accumulation since the last kept step
@@ -302,7 +328,8 @@ class Ekf:
     def _propagate(self, x: np.ndarray, P: np.ndarray, dth: np.ndarray, dv: np.ndarray,
                    dt: float, cov: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
         # the nominal state in plain floats: numpy's per-call cost dominates 3-vectors
-        p0, p1, p2, v0, v1, v2, w, x1, y1, z1, bg0, bg1, bg2, ba0, ba1, ba2 = x.tolist()
+        (p0, p1, p2, v0, v1, v2, w, x1, y1, z1, bg0, bg1, bg2, ba0, ba1, ba2,
+         db0, db1, db2) = x.tolist()
         a0, a1, a2 = (dth[0] - bg0 * dt, dth[1] - bg1 * dt, dth[2] - bg2 * dt)
         u0, u1, u2 = (dv[0] - ba0 * dt, dv[1] - ba1 * dt, dv[2] - ba2 * dt)
         r00, r01, r02 = 1 - 2 * (y1 * y1 + z1 * z1), 2 * (x1 * y1 - w * z1), 2 * (x1 * z1 + w * y1)
@@ -320,10 +347,11 @@ class Ekf:
         qz = w * e3 + x1 * e2 - y1 * e1 + z1 * c
         qn = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         h = 0.5 * dt
+        fb = math.exp(-dt / self.config.deck_error_tau_s)  # the deck error's decay
         xn = np.array([p0 + (v0 + 0.5 * n0) * dt, p1 + (v1 + 0.5 * n1) * dt,
                        p2 + (v2 + 0.5 * n2) * dt,
                        v0 + n0, v1 + n1, v2 + n2, qw * qn, qx * qn, qy * qn, qz * qn,
-                       bg0, bg1, bg2, ba0, ba1, ba2])
+                       bg0, bg1, bg2, ba0, ba1, ba2, fb * db0, fb * db1, fb * db2])
         if not cov:
             return xn, None
         # first-order error transition over the step (Sola sec. 5.4, local attitude error);
@@ -339,8 +367,11 @@ class Ekf:
         F[DV, DBA] = -R * dt
         F[DTH, DTH] = _I3 - K + 0.5 * (K @ K)  # Exp(-dtheta), to second order
         F[DTH, DBG] = -_I3 * dt
+        F[DB, DB] = _I3 * fb
         Pn = F @ P @ F.T
         Pn.flat[::NE + 1] += self._q_diag * dt
+        if self._b_var:  # its drive keeps its variance: sigma^2 (1 - exp(-2 dt / tau))
+            Pn[DB, DB] += _I3 * (self._b_var * (1.0 - fb * fb))
         return xn, Pn
 
     def _add_imu(self, m: Measurement) -> None:
@@ -377,16 +408,22 @@ class Ekf:
                 del self._steps[:k], self._times[:k]
 
     # ---- corrections ------------------------------------------------------------------
-    def _deck(self, kind: str, t: float) -> tuple[DeckPose | None, np.ndarray | None]:
-        """The deck reference's pose at t (None while a reference with `ready` is not) and,
-        when the reference states one (`covariance(t)`), the covariance of its (pad position,
-        rotation vector in NED)."""
+    def _deck(self, kind: str, t: float, b: np.ndarray) -> tuple[DeckPose | None,
+                                                                 np.ndarray | None]:
+        """The deck's pose at t: the reference's, its pad moved by the estimated deck error b
+        when that is a state (None while a reference with `ready` is not), and, when the
+        reference states one (`covariance(t)`), the covariance of the (pad position,
+        rotation vector in NED) errors not in the state (all six, or the rotation's only)."""
         if self.deck is None:
             raise ConfigError(f"Ekf got a {kind!r} measurement but has no deck reference; "
                               f"pass deck= (anything with state(t) -> .position, .R)")
         if not getattr(self.deck, "ready", True):
             return None, None  # a reference with nothing to go on yet
         ds = self.deck.state(t)
+        if self._b_var:
+            ds = DeckState(t=ds.t, position=ds.position + b, euler=ds.euler,
+                           velocity=ds.velocity, euler_rate=ds.euler_rate,
+                           acceleration=ds.acceleration, euler_acc=ds.euler_acc)
         cov = getattr(self.deck, "covariance", None)
         if cov is None:
             return ds, None
@@ -398,10 +435,11 @@ class Ekf:
         # Euler errors into a rotation vector in NED: R_d Psi^-1 dTheta (eq. 2.18)
         E = ds.R @ psi_inverse(ds.euler)
         out = np.zeros((6, 6))
-        out[0:3, 0:3] = C[0:3, 0:3]
         out[3:6, 3:6] = E @ C[3:6, 3:6] @ E.T
-        out[0:3, 3:6] = C[0:3, 3:6] @ E.T
-        out[3:6, 0:3] = out[0:3, 3:6].T
+        if not self._b_var:  # the pad's error is not a state: all of it is noise
+            out[0:3, 0:3] = C[0:3, 0:3]
+            out[0:3, 3:6] = C[0:3, 3:6] @ E.T
+            out[3:6, 0:3] = out[0:3, 3:6].T
         return ds, out
 
     def _model(self, x: np.ndarray, s: _Step, m: Measurement):
@@ -428,14 +466,14 @@ class Ekf:
             y = m.value - h
         elif kind == "rtk":
             lever = np.asarray(cfg.rtk.antenna_body, dtype=float)
-            deck, Cd = self._deck(kind, m.t_valid)
+            deck, Cd = self._deck(kind, m.t_valid, x[16:19])
             if deck is None:
                 return None
             ship = ship_antenna_position(deck, cfg.rtk.ship_antenna_deck)
             y = m.value - (ps + R @ lever - ship)
             H[:, DP], H[:, DV], H[:, DTH] = _I3, shift * _I3, -R @ _skew(lever)
-            if Cd is not None:  # the ship antenna through the deck reference's pose
-                Jd = np.hstack([-_I3, _skew(ship - deck.position)])
+            # the ship antenna through the deck's pose
+            Jd = np.hstack([-_I3, _skew(ship - deck.position)])
         elif kind == "heading":
             r00, r10 = R[0, 0], R[1, 0]
             den = r00 * r00 + r10 * r10
@@ -444,7 +482,7 @@ class Ekf:
             H[0, 7] = (-r00 * R[1, 2] + r10 * R[0, 2]) / den
             H[0, 8] = (r00 * R[1, 1] - r10 * R[0, 1]) / den
         elif kind == "altimeter":
-            deck, Cd = self._deck(kind, m.t_valid)
+            deck, Cd = self._deck(kind, m.t_valid, x[16:19])
             if deck is None:
                 return None
             lever = np.asarray(cfg.altimeter.position_body, dtype=float)
@@ -459,11 +497,11 @@ class Ekf:
             H[0, DP] = -n / D
             H[0, DV] = -shift * n / D
             H[0, DTH] = (nR @ _skew(lever)) / D + N * (nR @ _skew(_E3)) / D ** 2
-            if Cd is not None:  # the plane through the deck reference's pose (n' = n + dth x n)
-                r = deck.position - ps - R @ lever
-                Jd = np.concatenate([n / D, cross(n, r) / D - N * cross(n, d) / D ** 2])[None]
+            # the plane through the deck's pose (n' = n + dth x n)
+            r = deck.position - ps - R @ lever
+            Jd = np.concatenate([n / D, cross(n, r) / D - N * cross(n, d) / D ** 2])[None]
         elif kind == "vision":
-            deck, Cd = self._deck(kind, m.t_valid)
+            deck, Cd = self._deck(kind, m.t_valid, x[16:19])
             if deck is None:
                 return None
             vc = cfg.vision
@@ -478,13 +516,15 @@ class Ekf:
             H[0:3, DV] = -shift * Rbc_T_RT
             H[0:3, DTH] = R_BODY_CAM.T @ _skew(R.T @ (p_tag - ps))
             H[3:6, DTH] = -R_ct.T @ R_BODY_CAM.T
-            if Cd is not None:  # the tag's pose in the camera through the deck reference's
-                Jd = np.zeros((6, 6))
-                Jd[0:3, 0:3] = Rbc_T_RT
-                Jd[0:3, 3:6] = -Rbc_T_RT @ _skew(p_tag - deck.position)
-                Jd[3:6, 3:6] = R_ct.T @ Rbc_T_RT
+            # the tag's pose in the camera through the deck's pose
+            Jd = np.zeros((6, 6))
+            Jd[0:3, 0:3] = Rbc_T_RT
+            Jd[0:3, 3:6] = -Rbc_T_RT @ _skew(p_tag - deck.position)
+            Jd[3:6, 3:6] = R_ct.T @ Rbc_T_RT
         else:
             return None
+        if Jd is not None and self._b_var:  # the pad's error, a state
+            H[:, DB] = Jd[:, 0:3]
         if Cd is None:
             return y, H, m.covariance
         # the reference's uncertainty folded into the measurement noise: J_deck C J_deck^T
@@ -600,4 +640,4 @@ class Ekf:
         out[EUL] = _euler(x[6:10])
         out[RATE] = np.array(self._gyro_last) - x[10:13]
         return Estimate(t_est, out, x[6:10].copy(), x[10:13].copy(), x[13:16].copy(), s.P,
-                        self.config.gyro_noise ** 2 / self._imu_dt)
+                        self.config.gyro_noise ** 2 / self._imu_dt, x[16:19].copy())

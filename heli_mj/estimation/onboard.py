@@ -25,14 +25,15 @@ EKF fed by the sensors of `heli_mj.sensing`). `Onboard` is the realistic one, pl
 The pilot never reads the true deck. The EKF's deck reference (RTK's ship antenna, the
 altimeter's deck plane, the tag's pose) is a `ShipReference`: a smoothed fit of the ship data
 link's messages as they arrive (the one link the pilot's deck predictor is fed, when `ship_link`
-is the feed's tap), whose standard deviation the filter adds to those readings' noise; the
-observation's `deck` and the altimeter's skid clearance use the same reference. The filter
-starts from the flight's start state plus a seeded draw from its stated initial spreads
-(`SensingConfig.init_*_std`), not from the start state itself. `errors` keeps the estimation
-error (truth minus estimate) at every tick, and `rel_errors` the error of the helicopter's
-position and velocity relative to the pad (the truth's relative to the true deck, the
-estimate's relative to the reference), for `summary`; the truth the loop hands `perceive` goes
-only into the truth-fed sensors and into these two records.
+is the feed's tap), whose pad-position error is a state of the filter and whose other
+uncertainty the filter adds to those readings' noise; the observation's `deck` (and the
+altimeter's skid clearance) is that reference at t with the filter's estimate of its pad
+error added. The filter starts from the flight's start state plus a seeded draw from its
+stated initial spreads (`SensingConfig.init_*_std`), not from the start state itself.
+`errors` keeps the estimation error (truth minus estimate) at every tick, and `rel_errors` the
+error of the helicopter's position and velocity relative to the pad (the truth's relative to
+the true deck, the estimate's relative to the observation's deck), for `summary`; the truth
+the loop hands `perceive` goes only into the truth-fed sensors and into these two records.
 """
 
 from __future__ import annotations
@@ -111,9 +112,10 @@ class SensingConfig:
 
     def ekf_config(self) -> EkfConfig:
         """A filter matched to these sensors (their IMU noise and their geometry), started
-        aligned: the flight starts from a known state (the filter is initialised at it), so
-        its initial spreads are those of a ground alignment, not of a cold start (whose
-        first corrections would swing the attitude by degrees under the pilot)."""
+        aligned: the flight starts from a known state to within these spreads (`Onboard`
+        starts the filter at a draw from them about it), those of a ground alignment, not of
+        a cold start (whose first corrections would swing the attitude by degrees under the
+        pilot)."""
         return EkfConfig.matched(self.imu, gnss=self.gnss, rtk=self.rtk,
                                  altimeter=self.altimeter, vision=self.camera,
                                  init_position_std=self.init_position_std,
@@ -184,7 +186,12 @@ class Onboard:
         # the filter's start: x0 plus a draw from its own initial spreads
         self.x_init = initial_estimate(cfg, self.x0, s)
         deck_kinds = tuple(k for k in DECK_KINDS if k in self.truth_sensors or k == "altimeter")
-        self.ekf = Ekf(cfg.ekf_config(), t0, self.x_init.copy(), deck=self.reference,
+        # the reference's pad error a state of the filter: its steady-state sigma and
+        # correlation time (RTK, altimeter and vision share it)
+        ekf_cfg = dataclasses.replace(
+            cfg.ekf_config(), deck_error_std=float(np.max(self.reference.nominal_std()[:3])),
+            deck_error_tau_s=self.reference.correlation_s)
+        self.ekf = Ekf(ekf_cfg, t0, self.x_init.copy(), deck=self.reference,
                        deck_kinds=deck_kinds)
         self.estimate: Estimate | None = None
         self.latest: dict[str, Measurement] = {}  # the latest reading of every sensor
@@ -315,8 +322,10 @@ class Onboard:
         x = self.fuse(t, ms)
         est = self.estimate
         ref = self.reference
-        if ref.ready:
+        if ref.ready:  # the reference, its pad moved by the filter's estimate of its error
             deck = ref.state(t)
+            if est.deck_error is not None and est.deck_error.any():
+                deck = dataclasses.replace(deck, position=deck.position + est.deck_error)
         elif self.latest_ship is not None:  # fewer messages than a fit: the newest as it is
             msg = self.latest_ship
             z = np.zeros(3)

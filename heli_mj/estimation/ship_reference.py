@@ -12,13 +12,22 @@ the values and the rates of the messages in a `window_s` window about t (the new
 newest message is extrapolated with the fitted rate and acceleration), each row weighted by
 the link's stated noise (the Euler rates' from the body rates through Psi of eq. 2.19). The
 fit's covariance (A^T W A)^-1 gives the standard deviation of the fitted pose at t (`std(t)`,
-`covariance(t)`), which grows with the extrapolation; `Ekf` folds it into the measurement
-noise of RTK, altimeter and vision.
+`covariance(t)`), which grows with the extrapolation; `Ekf` takes it into its RTK,
+altimeter and vision corrections.
 
-Why this rather than the deck predictor's estimate at t: the predictor is also fed the pilot's
-relative readings (`heli_mj.estimation.deck.relative`), which are residuals against this
-filter's own estimate; a filter referenced to it would close a loop through its own output
-(its errors fed back as deck motion). The link alone is independent of the helicopter.
+Its pad-position error is correlated over about half a window (fits a window apart share no
+message): `Onboard` makes it a state of the filter (`EkfConfig.deck_error_std` from
+`nominal_std`, `deck_error_tau_s` = `correlation_s`), and the filter counts every deck reading
+within `correlation_s` as sharing the rest.
+
+Why this rather than the deck predictor's estimate at t (measured, `heli-mj land`, dt_pf 0.5
+and 6.5, the realistic preset): the predictor is also fed the pilot's relative readings
+(`heli_mj.estimation.deck.relative`), residuals against this filter's own estimate, so a filter
+referenced to it closes a loop through its own output; flown so, both landings were unsafe
+(s_e 12-14 cm, v_norm 0.38-0.50). Against the true deck over 60-80 s of link (eq. 6.1's deck and
+a sea-state deck), this fit is good to 1.6-1.8 cm and 0.03 deg and consistent with its sigma,
+on either deck; the `ar` predictor fed the link alone, at the same times, to 0.7-1.0 cm on
+eq. 6.1's sinusoids but 1.7-2.4 cm on the sea-state deck, at 1.2 ms a call.
 """
 
 from __future__ import annotations
@@ -46,7 +55,7 @@ class ShipReference:
     link's config (its noise figures weight the fit); `window_s`: the span of messages a fit
     uses (s); `keep_s`: how long messages are kept (s)."""
 
-    def __init__(self, link: ShipLinkConfig | None = None, window_s: float = 0.5,
+    def __init__(self, link: ShipLinkConfig | None = None, window_s: float = 0.4,
                  keep_s: float = 3.0):
         if not (isinstance(window_s, int | float) and math.isfinite(window_s)
                 and window_s > 0):
@@ -59,7 +68,7 @@ class ShipReference:
         self.window_s = float(window_s)
         # the integral time scale of the fit's error: fits a window apart share no message
         # (their errors are independent) and the correlation falls about linearly in between
-        # (measured on eq. 6.1's deck: 0.36-0.43 at a quarter of a 0.5 s window, 0 at a full)
+        # (measured on eq. 6.1's deck with a 0.5 s window: 0.36-0.43 at 0.25 s, 0 at 0.5 s)
         self.correlation_s = 0.5 * self.window_s
         self.keep_s = float(keep_s)
         self._w_pose = 1.0 / np.maximum(np.concatenate(
@@ -103,6 +112,19 @@ class ShipReference:
         """6 x 6 covariance of the fitted (pad position, Euler angles) at t (diagonal: the
         degrees of freedom are fitted apart)."""
         return np.diag(self._fit(float(t))[1])
+
+    def nominal_std(self, lag_s: float = 0.0) -> np.ndarray:
+        """(6,) standard deviation of a fit over a full window of the link's messages, at
+        `lag_s` after the newest (the link's noise alone: what the fit gives in steady
+        state)."""
+        ref = ShipReference(self.link, self.window_s, self.keep_s)
+        rate = self.link.rate_hz
+        n = int(math.floor(self.window_s * rate + 1e-9)) + 1
+        z = np.zeros(3)
+        for k in range(n):
+            ref.add(ShipLinkMessage(t_valid=k / rate, t_arrival=k / rate, position=z,
+                                    euler=z, velocity=z, omega=z))
+        return ref.std((n - 1) / rate + lag_s)
 
     def _fit(self, t: float) -> tuple[DeckState, np.ndarray]:
         key = round(t, 9)

@@ -581,7 +581,7 @@ class LandingPilot(BasePilot):
             p = predictor.predict(np.array([tv]))
             return p.state(0), float(p.position_std[0, 2])
 
-        for m in rel.heave(obs.t, obs.x, obs.readings, deck_at):
+        for m in rel.heave(obs.t, obs.x, obs.readings, deck_at, P=obs.P):
             predictor.update_relative(m.t_valid, 2, m.z, m.var, m.z_rate)
 
     def _press(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:

@@ -71,10 +71,14 @@ class RelativeDeckReadings:
         self._last: dict[str, float] = {}  # time of validity of the last reading taken, by kind
         self._history: deque[tuple[float, np.ndarray]] = deque()  # (t, estimate), newest last
 
-    def heave(self, t: float, x: np.ndarray, readings, deck_at) -> list[HeaveMeasurement]:
+    def heave(self, t: float, x: np.ndarray, readings, deck_at,
+              P: np.ndarray | None = None) -> list[HeaveMeasurement]:
         """The pad heights from the readings new since the last call. x: the pilot's 12-state
         estimate at t (kept, for later readings' times of validity); readings: the latest
-        `Measurement` by kind; deck_at(t) -> (predicted `DeckState`, its heave sigma (m))."""
+        `Measurement` by kind; deck_at(t) -> (predicted `DeckState`, its heave sigma (m));
+        P: the estimate's covariance (12 x 12, or None): its position's spread along the deck
+        normal is added to each height's variance (the height is measured from the
+        estimate)."""
         hist = self._history
         hist.append((float(t), np.array(x, dtype=float)))
         while len(hist) > 1 and hist[0][0] < t - HISTORY_S:
@@ -94,6 +98,9 @@ class RelativeDeckReadings:
             if res is None:
                 continue
             rho, var = res
+            if P is not None:
+                n = ds.normal_up
+                var += float(n @ np.asarray(P)[0:3, 0:3] @ n)
             var = max(var, self.min_std**2)
             if abs(rho) > self.gate_sigma * math.sqrt(sigma**2 + var):
                 self.rejected += 1
