@@ -8,7 +8,9 @@ lb <= z <= ub; every builder returns its own rows of one of these:
   * cost, eq. 6.6/6.11: `tracking_hessian`, `tracking_gradient`; beyond the thesis, the
     input-rate term `input_rate_hessian`;
   * equalities: `initial_state` (x_0 = the measured state), `dynamics` (eq. 6.4 as rows,
-    eq. 6.8-6.9 uncondensed), `terminal_state` (eq. 6.13);
+    eq. 6.8-6.9 uncondensed), `terminal_state` (eq. 6.13); `equality_matrix` and
+    `cost_hessian` build the stacked rows and the whole Hessian in one step (the planner's
+    path; the family builders are their reference);
   * bounds, eq. 6.12/6.14: `box_bounds` (and `rest_inputs`, which pins the last inputs at the
     trim);
   * inequalities, eq. 6.15-6.16: `deck_clearance` (the CG row of the thesis, or one row per
@@ -137,7 +139,76 @@ def dynamics(model: DiscreteModel, m: int, sx: np.ndarray, su: np.ndarray) -> Ro
     sel = sp.eye(m, m + 1, k=0, format="csc")  # selects x_k
     dyn_x = sp.kron(shift, sp.eye(NX)) - sp.kron(sel, sp.csc_matrix(Ah))
     dyn_u = -sp.kron(I_m, sp.csc_matrix(Bh))
-    return Rows(sp.hstack([dyn_x, dyn_u]), np.tile(model.fd / sx, m))
+    return Rows(sp.hstack([dyn_x, dyn_u]), dynamics_rhs(model, m, sx))
+
+
+def dynamics_rhs(model: DiscreteModel, m: int, sx: np.ndarray) -> np.ndarray:
+    """The right-hand side of `dynamics`' rows: f_d / sx, once per step."""
+    return np.tile(model.fd / sx, m)
+
+
+def _csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray,
+         shape: tuple[int, int]) -> sp.csc_matrix:
+    """A canonical CSC matrix (sorted indices, no duplicates, no stored zeros) from entries
+    given once each: the same arrays scipy's canonical result of the same matrix has."""
+    keep = vals != 0.0
+    M = sp.csc_matrix((vals[keep], (rows[keep], cols[keep])), shape=shape)
+    M.sum_duplicates()  # sorts the indices (there are no duplicates to sum)
+    return M
+
+
+def equality_matrix(model: DiscreteModel, m: int, sx: np.ndarray,
+                    su: np.ndarray) -> sp.csc_matrix:
+    """The equality rows [`initial_state`; `dynamics`; `terminal_state`] stacked, built in one
+    step from index arithmetic: the same canonical CSC arrays (values, indices, pointers) as
+    scipy's vstack of the three builders, at a small fraction of the cost (the receding
+    planner needs a new horizon at every replan)."""
+    Ah = model.Ad * sx[None, :] / sx[:, None]  # as in `dynamics`
+    Bh = model.Bd * su[None, :] / sx[:, None]
+    nxv = (m + 1) * NX
+    eye = np.arange(NX)
+    k = np.arange(m)
+    ia, ja = np.nonzero(Ah)
+    ib, jb = np.nonzero(Bh)
+    # x_0 rows; eq. 6.4 rows xi_{k+1} - Ah xi_k - Bh nu_k; eq. 6.13 rows
+    dyn_r = NX + NX * k[:, None]
+    rows = np.concatenate([
+        eye, (dyn_r + eye).ravel(), (dyn_r + ia).ravel(), (dyn_r + ib).ravel(),
+        NX + NX * m + eye])
+    cols = np.concatenate([
+        eye, (NX * (k[:, None] + 1) + eye).ravel(), (NX * k[:, None] + ja).ravel(),
+        (nxv + NU * k[:, None] + jb).ravel(), NX * m + eye])
+    vals = np.concatenate([
+        np.ones(NX), np.ones(m * NX), np.tile(-Ah[ia, ja], m), np.tile(-Bh[ib, jb], m),
+        np.ones(NX)])
+    return _csc(rows, cols, vals, ((m + 2) * NX, nxv + m * NU))
+
+
+def cost_hessian(m: int, cfg: MPCConfig, sx: np.ndarray, su: np.ndarray,
+                 q_rate: float = 0.0) -> sp.csc_matrix:
+    """`tracking_hessian`, plus `input_rate_hessian` when q_rate > 0 and m > 1, built in one
+    step: the same canonical CSC arrays as scipy's sum of the two."""
+    qx = state_weights(cfg)
+    pdiag = 2.0 * np.concatenate(
+        [np.zeros(NX), np.tile(qx * sx**2, m), np.tile(cfg.q_input * np.ones(NU) * su**2, m)]
+    )
+    n = (m + 1) * NX + m * NU
+    idx = np.arange(n)
+    if not (q_rate > 0.0 and m > 1):
+        return _csc(idx, idx, pdiag, (n, n))
+    # (D'D) kron diag(q_rate su^2), D the first difference: 1, 2, ..., 2, 1 on the diagonal
+    # and -1 beside it; every entry doubled (1/2 z'Pz)
+    qs = q_rate * su**2
+    nxv = (m + 1) * NX
+    dtd = np.full(m, 2.0)
+    dtd[0] = dtd[-1] = 1.0
+    diag = pdiag.copy()
+    diag[nxv:] = diag[nxv:] + 2.0 * (np.repeat(dtd, NU) * np.tile(qs, m))
+    off = 2.0 * (-1.0 * np.tile(qs, m - 1))
+    up = nxv + np.arange((m - 1) * NU)
+    rows = np.concatenate([idx, up, up + NU])
+    cols = np.concatenate([idx, up + NU, up])
+    return _csc(rows, cols, np.concatenate([diag, off, off]), (n, n))
 
 
 # ----------------------------------------------------------------------------------------

@@ -111,19 +111,16 @@ class TrajectoryPlanner:
         cfg = self.config
         sx, su = C.variable_scales(lim)
         n = (m + 1) * NX + m * NU
-        P = C.tracking_hessian(m, cfg, sx, su)
-        if q_rate > 0.0 and m > 1:
-            P = (P + C.input_rate_hessian(m, q_rate, su)).tocsc()
-        # x_0 = x0, dynamics eq. 6.4 (rows scaled by 1/sx), x_m = target eq. 6.13
-        dyn = C.dynamics(self.model, m, sx, su)
-        Aeq = sp.vstack([C.initial_state(m), dyn.A, C.terminal_state(m)], format="csc")
-        Aeq.eliminate_zeros()
+        # eq. 6.6 (+ the input-rate term); x_0 = x0, dynamics eq. 6.4 (rows scaled by 1/sx),
+        # x_m = target eq. 6.13: built in one step each (the family builders' exact arrays)
+        P = C.cost_hessian(m, cfg, sx, su, q_rate)
+        Aeq = C.equality_matrix(self.model, m, sx, su)
         lb, ub = C.box_bounds(m, lim, self.x_trim, sx, su)
         st = _Structure(
             m=m,
             P=P,
             Aeq=Aeq,
-            beq_dyn=dyn.b,
+            beq_dyn=C.dynamics_rhs(self.model, m, sx),
             lb=lb,
             ub=ub,
             n=n,
