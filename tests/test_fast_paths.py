@@ -1,6 +1,7 @@
 """The realistic landing's fast paths against the reference forms they replace, bit for bit:
 the planner's one-step QP structure (`constraints.equality_matrix`, `cost_hessian`) against
-scipy's stack of the family builders."""
+scipy's stack of the family builders; the ar deck predictor's compiled spline and sigma
+interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp."""
 
 from __future__ import annotations
 
@@ -8,9 +9,12 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from heli_mj.estimation.deck import ar, make_predictor
 from heli_mj.planning import TrajectoryPlanner
 from heli_mj.planning import constraints as C
 from heli_mj.planning.config import APPROACH_LIMITS, MPCConfig
+from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig
+from heli_mj.world.seastate import sea_state
 
 
 def _same_csc(a: sp.csc_matrix, b: sp.csc_matrix) -> None:
@@ -48,3 +52,55 @@ def test_planner_structure_uses_the_one_step_builders():
     _same_csc(st.P, (C.tracking_hessian(40, planner.config, sx, su)
                      + C.input_rate_hessian(40, 200.0, su)).tocsc())
     assert st.Aeq.shape == (42 * 12, 41 * 12 + 40 * 4)
+
+
+def _same_arrays(a, b) -> None:
+    assert len(a) == len(b)
+    for u, v in zip(a, b, strict=True):
+        assert u.shape == v.shape
+        np.testing.assert_array_equal(u, v)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_ar_spline_and_std_kernel_is_scipy_and_numpy_bit_for_bit(seed):
+    """Random grids as `ARPredictor.predict` builds them (history then forecasts), times in,
+    before, after and exactly on the grid, flat and varying sigmas."""
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        dt = float(rng.choice([0.5, 0.25, 0.1, 0.3]))
+        ng = int(rng.integers(2, 40))
+        n_hist = int(rng.integers(1, min(ng, 12) + 1))
+        t_state = float(rng.uniform(-5.0, 50.0))
+        grid = np.concatenate([t_state - dt * np.arange(n_hist)[::-1],
+                               t_state + dt * np.arange(1, ng - n_hist + 1)])
+        vals = rng.normal(size=(ng, 6)) * rng.uniform(0.01, 3.0)
+        n_steps = ng - n_hist
+        t = rng.uniform(grid[0] - 1.0, grid[-1] + 1.0, int(rng.integers(1, 50)))
+        on = rng.random(len(t)) < 0.3
+        t[on] = rng.choice(grid, int(on.sum()))
+        steps = np.arange(0, n_steps + 1, dtype=float)
+        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
+        sd_pose = np.sqrt(np.abs(rng.normal(size=(n_steps + 1, 6))))
+        sd_rate = np.sqrt(np.abs(rng.normal(size=(n_steps + 1, 6)))) / dt
+        if rng.random() < 0.2:
+            sd_rate[:] = sd_rate[0]
+        args = (grid, vals, ar._slopes(vals, dt), t, hz, steps, sd_pose, sd_rate)
+        _same_arrays(ar._spline_and_std(*args), ar._spline_and_std_reference(*args))
+
+
+def test_ar_predict_is_its_scipy_form_bit_for_bit(monkeypatch):
+    deck = sea_state(4, seed=3)
+    link = ShipLinkConfig()
+    p = make_predictor("ar", link=link)
+    p.update_many(ShipLink(deck, link).poll(40.0))
+    p.update_relative(39.9, 2, 0.01, 1e-4, 0.0)  # a pad height in the bin still filling
+    queries = [np.array([39.93]), np.array([p.t_valid]), np.arange(38.0, 52.0, 0.1),
+               np.array([12.0, 41.0, 39.0]), np.arange(40.0, 49.0, 0.02)]
+    fast = [p.predict(q) for q in queries]
+    monkeypatch.setattr(ar, "_spline_and_std", ar._spline_and_std_reference)
+    for q, f in zip(queries, fast, strict=True):
+        r = p.predict(q)
+        for name in ("position", "euler", "velocity", "euler_rate", "acceleration",
+                     "euler_acc", "position_std", "euler_std", "velocity_std",
+                     "euler_rate_std"):
+            np.testing.assert_array_equal(getattr(f, name), getattr(r, name), err_msg=name)

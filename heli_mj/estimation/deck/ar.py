@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from heli_mj._jit import njit
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.deck.base import (
     BinnedPredictor,
@@ -165,24 +166,20 @@ class ARPredictor(BinnedPredictor):
         t_hist = t_state - dt * np.arange(n_hist)[::-1]
         grid = np.concatenate([t_hist, t_state + dt * np.arange(1, n_steps + 1)])
         vals = np.vstack([x0[:, :n_hist][:, ::-1].T, mean]) + self.mu
-        spline = CubicHermiteSpline(grid, vals, _slopes(vals, dt), axis=0, extrapolate=True)
-        pose, rate, acc = spline(t), spline(t, 1), spline(t, 2)
-        early = t < grid[0]
-        if np.any(early):  # before the spline's data: the window's bins, linearly
-            tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
-            for j in range(6):
-                pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
-
         # standard deviations, interpolated linearly in the horizon
         steps = np.arange(0, n_steps + 1, dtype=float)
         hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
         v0 = P0[:, 0, 0]
         d0 = (P0[:, 0, 0] + P0[:, 1, 1] - 2.0 * P0[:, 0, 1]) if p > 1 else v0
-        pose_std = np.column_stack([np.interp(hz, steps, np.sqrt(np.r_[v0[j], var[:, j]]))
-                                    for j in range(6)])
-        rate_std = np.column_stack([
-            np.interp(hz, steps - 0.5, np.sqrt(np.r_[d0[j], dvar[:, j]]) / dt)
-            for j in range(6)])
+        sd_pose = np.sqrt(np.vstack([v0, var]))
+        sd_rate = np.sqrt(np.vstack([d0, dvar])) / dt
+        pose, rate, acc, pose_std, rate_std = _spline_and_std(
+            grid, vals, _slopes(vals, dt), t, hz, steps, sd_pose, sd_rate)
+        early = t < grid[0]
+        if np.any(early):  # before the spline's data: the window's bins, linearly
+            tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
+            for j in range(6):
+                pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
         return DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
 
     # -- the filter ----------------------------------------------------------------
@@ -316,3 +313,83 @@ def _slopes(v: np.ndarray, dt: float) -> np.ndarray:
     if len(v) >= 5:
         d[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * dt)
     return d
+
+
+def _spline_and_std_reference(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate):
+    """What `_spline_and_std` computes, in scipy and numpy: the cubic Hermite spline through
+    (grid, vals) with `slopes` (extrapolated), its value and first two derivatives at t, and
+    the standard deviations sd_pose at `steps` and sd_rate at `steps - 0.5`, interpolated
+    linearly at the horizons hz (ends held)."""
+    spline = CubicHermiteSpline(grid, vals, slopes, axis=0, extrapolate=True)
+    pose_std = np.column_stack([np.interp(hz, steps, sd_pose[:, j]) for j in range(6)])
+    rate_std = np.column_stack([np.interp(hz, steps - 0.5, sd_rate[:, j]) for j in range(6)])
+    return spline(t), spline(t, 1), spline(t, 2), pose_std, rate_std
+
+
+@njit(cache=True)
+def _interp_at(x, xp, fp, j):
+    """np.interp(x, xp, fp[:, j]) for one x, bit for bit (numpy's search, its formula and its
+    branches: ends held, a grid point's value exact, the other side tried on a NaN)."""
+    n = xp.shape[0]
+    if x > xp[n - 1]:
+        return fp[n - 1, j]
+    if x < xp[0]:
+        return fp[0, j]
+    lo, hi = 0, n - 1  # the largest i with xp[i] <= x
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid - 1
+    if lo == n - 1 or xp[lo] == x:
+        return fp[lo, j]
+    slope = (fp[lo + 1, j] - fp[lo, j]) / (xp[lo + 1] - xp[lo])
+    r = slope * (x - xp[lo]) + fp[lo, j]
+    if math.isnan(r):
+        r = slope * (x - xp[lo + 1]) + fp[lo + 1, j]
+        if math.isnan(r) and fp[lo, j] == fp[lo + 1, j]:
+            r = fp[lo, j]
+    return r
+
+
+@njit(cache=True)
+def _spline_and_std(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate):
+    """`_spline_and_std_reference` compiled, bit for bit: scipy's CubicHermiteSpline
+    coefficients (c0 s^3 + c1 s^2 + c2 s + c3 on each interval) evaluated as its PPoly does
+    (interval by the last breakpoint at or before t, clamped to the ends; the sum taken from
+    the constant term up, powers of s accumulated), and numpy's interp per column."""
+    nt, nd, ng = t.shape[0], vals.shape[1], grid.shape[0]
+    pose = np.empty((nt, nd))
+    rate = np.empty((nt, nd))
+    acc = np.empty((nt, nd))
+    pose_std = np.empty((nt, nd))
+    rate_std = np.empty((nt, nd))
+    half = steps - 0.5
+    for a in range(nt):
+        x = t[a]
+        lo, hi = 0, ng - 2  # interval: the largest i <= ng - 2 with grid[i] <= x (or 0)
+        while lo < hi:
+            mid = (lo + hi + 1) // 2
+            if grid[mid] <= x:
+                lo = mid
+            else:
+                hi = mid - 1
+        i = lo
+        h = grid[i + 1] - grid[i]
+        s = x - grid[i]
+        s2 = s * s
+        for j in range(nd):
+            slope = (vals[i + 1, j] - vals[i, j]) / h
+            tt = (slopes[i, j] + slopes[i + 1, j] - 2.0 * slope) / h
+            c0 = tt / h
+            c1 = (slope - slopes[i, j]) / h - tt
+            c2 = slopes[i, j]
+            c3 = vals[i, j]
+            pose[a, j] = ((0.0 + c3 * 1.0 * 1.0) + c2 * s * 1.0) + c1 * s2 * 1.0 + c0 * (
+                s2 * s) * 1.0
+            rate[a, j] = ((0.0 + c2 * 1.0 * 1.0) + c1 * s * 2.0) + c0 * s2 * 3.0
+            acc[a, j] = (0.0 + c1 * 1.0 * 2.0) + c0 * s * 6.0
+            pose_std[a, j] = _interp_at(hz[a], steps, sd_pose, j)
+            rate_std[a, j] = _interp_at(hz[a], half, sd_rate, j)
+    return pose, rate, acc, pose_std, rate_std
