@@ -104,3 +104,18 @@ def test_ar_predict_is_its_scipy_form_bit_for_bit(monkeypatch):
                      "euler_acc", "position_std", "euler_std", "velocity_std",
                      "euler_rate_std"):
             np.testing.assert_array_equal(getattr(f, name), getattr(r, name), err_msg=name)
+
+
+def test_imu_reading_message_is_the_per_axis_form():
+    from heli_mj.io.mcap.sensing import reading_message
+    from heli_mj.sensing.base import Measurement
+    from heli_mj.serde import dumps
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        v = rng.normal(size=6) * 10.0 ** rng.integers(-6, 3)
+        m = Measurement("imu", float(rng.uniform(0, 20)), float(rng.uniform(0, 20)), v)
+        ref = {"t": float(m.t_valid), "t_arrival": float(m.t_arrival),
+               "gyro": {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])},
+               "accel": {"x": float(v[3]), "y": float(v[4]), "z": float(v[5])}}
+        assert dumps(reading_message(m)) == dumps(ref)

@@ -54,8 +54,10 @@ def reading_message(m, skid_names=("skid_left", "skid_right")) -> dict:
     v = m.value
     msg = {"t": float(m.t_valid), "t_arrival": float(m.t_arrival)}
     k = m.kind
-    if k == "imu":
-        msg.update(gyro=_xyz(v[0:3]), accel=_xyz(v[3:6]))
+    if k == "imu":  # the most frequent reading: its six floats converted in one call
+        g0, g1, g2, a0, a1, a2 = v.tolist()
+        msg["gyro"] = {"x": g0, "y": g1, "z": g2}
+        msg["accel"] = {"x": a0, "y": a1, "z": a2}
     elif k == "gnss":
         msg.update(position=ned(v[0:3]), velocity=ned(v[3:6]))
     elif k == "rtk":
