@@ -285,7 +285,7 @@ def _timed(cls, name: str, bucket: dict, key: str):
 def bench_profile() -> dict:
     """`profile_*_pct`: where the thesis preset's landing's time goes (`_profile`, with the
     sinks of `heli-mj land --no-video`); `profile_realistic_*_pct`: the realistic preset's,
-    with its sensing and estimation apart."""
+    with its sensing, estimation and deck prediction apart."""
     from heli_mj.missions.presets import preset
 
     out = _profile(preset("thesis"), "profile")
@@ -296,44 +296,87 @@ def bench_profile() -> dict:
 def _profile(land_cfg, prefix: str) -> dict:
     """Where a landing's wall time goes, in % (the landing `land_cfg` with the sinks of
     `heli-mj land --no-video`: in-memory trace and MCAP log). Measured by timing the loop's
-    parts in place (no profiler overhead): physics = the tick's C stepping; control = the
-    pilot's command less the planner's solves inside it, the rotor and deck prescription and
-    the state conversion; planner = the MPC solves (the pilot's own clock); judge = the
-    touchdown judge; sensing = the onboard sensors (`Onboard`'s per-step sensors and its
-    perception less the filter's step and the MCAP log's tap); estimation = the EKF's
-    steps; sinks = building records, the sinks' step/finish/close and the MCAP log's sensing
-    tap; setup = the scene, controllers and first plan
-    before the loop; other = the rest of the loop (the deck predictor's feed included)."""
+    parts in place (no profiler overhead), each second counted once:
+      physics = the tick's C stepping;
+      control = the cascade's tick (`TrajectoryPilot.command`), the rotor and deck
+        prescription and the state conversion;
+      pilot = the rest of the landing pilot's tick (its phase machine, timing and checks);
+      deck_prediction = the deck predictor as the pilot uses it: its predictions and frozen
+        forecasts outside the planner's solves, the relative readings fed to it
+        (`LandingPilot._feed_relative`) and the ship link's messages fed to it after each
+        tick (`DeckFeed.observe_block`);
+      planner = the MPC solves (the pilot's own clock); reference = the plans' continuous
+        references (`Plan.reference`);
+      judge = the touchdown judge; sensing = the onboard sensors (`Onboard`'s per-step
+        sensors and its perception less the filter's step and the MCAP log's tap);
+      estimation = the EKF's steps; sinks = building records, the sinks' step/finish/close
+        and the MCAP log's sensing tap; setup = the scene, controllers and first plan before
+        the loop; other = the rest of the loop.
+    `{prefix}_cpu_s` is the process CPU time of the same landing (the machine is shared)."""
     import tempfile
     from pathlib import Path
 
     from heli_mj.estimation import ekf, onboard
+    from heli_mj.estimation.deck import base as deck_base
+    from heli_mj.estimation.deck import feed as deck_feed
     from heli_mj.io.mcap.sensing import SensingTopics
     from heli_mj.io.mcap.sink import McapSink
     from heli_mj.io.trace import TraceSink
-    from heli_mj.missions import landing_pilot
+    from heli_mj.missions import free_flight, landing_pilot
     from heli_mj.missions.landing import fly
+    from heli_mj.planning import plan as plan_mod
     from heli_mj.sim import loop, scene, touchdown
 
     fly(land_cfg)  # warm caches
-    b = {k: 0.0 for k in ("physics", "command", "planner", "planner_in_run", "prescribe",
-                          "judge", "sinks", "sinks_outer", "records", "run", "perceive",
-                          "onboard_block", "ekf", "taps")}
+    keys = ("physics", "command", "planner", "planner_in_run", "prescribe", "judge", "sinks",
+            "sinks_outer", "records", "run", "perceive", "onboard_block", "ekf", "taps",
+            "cascade", "predict", "feed_relative", "deck_feed", "reference")
+    b = {k: 0.0 for k in keys}
+    inner = ("planner", "cascade", "predict", "feed_relative", "reference")
+    depth = {"planner": 0, "feed_relative": 0}
     orig_command = landing_pilot.LandingPilot.command
 
-    def command(self, *a, **kw):  # the pilot's tick, less the planner's solves inside it
-        p0, t0 = b["planner"], time.perf_counter()
+    def command(self, *a, **kw):  # the pilot's tick, less what is counted apart inside it
+        before, t0 = {k: b[k] for k in inner}, time.perf_counter()
         try:
             return orig_command(self, *a, **kw)
         finally:
-            qp = b["planner"] - p0
+            qp = b["planner"] - before["planner"]
             b["planner_in_run"] += qp
-            b["command"] += time.perf_counter() - t0 - qp
+            b["command"] += (time.perf_counter() - t0
+                             - sum(b[k] - before[k] for k in inner))
+
+    def outside(cls, name: str, key: str, guard: str | None = None):
+        """Wrap cls.name into b[key], not counted while a `depth` section is open (a
+        prediction inside a planner solve is the planner's); `guard` opens one."""
+        orig = getattr(cls, name)
+
+        def wrapper(*a, **kw):
+            if guard is None and (depth["planner"] or depth["feed_relative"]):
+                return orig(*a, **kw)
+            if guard is not None:
+                depth[guard] += 1
+            t0 = time.perf_counter()
+            try:
+                return orig(*a, **kw)
+            finally:
+                if guard is not None:
+                    depth[guard] -= 1
+                if guard is not None or not (depth["planner"] or depth["feed_relative"]):
+                    b[key] += time.perf_counter() - t0
+
+        setattr(cls, name, wrapper)
+        return lambda: setattr(cls, name, orig)
 
     landing_pilot.LandingPilot.command = command
     undo = [
         lambda: setattr(landing_pilot.LandingPilot, "command", orig_command),
-        _timed(landing_pilot.LandingPilot, "_solve", b, "planner"),
+        outside(landing_pilot.LandingPilot, "_solve", "planner", guard="planner"),
+        outside(landing_pilot.LandingPilot, "_feed_relative", "feed_relative",
+                guard="feed_relative"),
+        _timed(free_flight.TrajectoryPilot, "command", b, "cascade"),
+        _timed(plan_mod.Plan, "reference", b, "reference"),
+        _timed(deck_feed.DeckFeed, "observe_block", b, "deck_feed"),
         _timed(loop.Simulation, "_advance", b, "physics"),
         _timed(loop.Simulation, "run", b, "run"),
         _timed(loop.Simulation, "_record", b, "records"),
@@ -349,22 +392,31 @@ def _profile(land_cfg, prefix: str) -> dict:
         _timed(ekf.Ekf, "step", b, "ekf"),
         _timed(SensingTopics, "on_tick", b, "taps"),  # the MCAP log's tap in perceive
     ]
+    # every predictor's predictions, and the frozen forecasts' states, outside the planner
+    # and the relative feed (those count there)
+    predictors = {c for c in _subclasses(deck_base.DeckPredictor) if "predict" in vars(c)}
+    for cls in predictors:
+        undo.append(outside(cls, "predict", "predict"))
+    undo.append(outside(deck_feed.DeckForecast, "__init__", "predict"))
     for cls in (TraceSink, McapSink):
         undo.append(_timed(cls, "step", b, "sinks"))
         for name in ("start", "finish", "close"):
             undo.append(_timed(cls, name, b, "sinks_outer"))
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             fly(land_cfg, sinks=[TraceSink(), McapSink(Path(tmp) / "p.mcap")])
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
-        for u in undo:
+        for u in reversed(undo):
             u()
     parts = {
         "physics": b["physics"],
-        "control": b["command"] + b["prescribe"],
+        "control": b["cascade"] + b["prescribe"],
+        "pilot": b["command"],
+        "deck_prediction": b["predict"] + b["feed_relative"] + b["deck_feed"],
         "planner": b["planner"],
+        "reference": b["reference"],
         "judge": b["judge"],
         "sensing": b["perceive"] - b["ekf"] - b["taps"] + b["onboard_block"],
         "estimation": b["ekf"],
@@ -373,8 +425,15 @@ def _profile(land_cfg, prefix: str) -> dict:
         "setup": wall - b["run"] - b["sinks_outer"] - (b["planner"] - b["planner_in_run"]),
     }
     parts["other"] = wall - sum(parts.values())
-    out = {f"{prefix}_wall_s": wall}
+    out = {f"{prefix}_wall_s": wall, f"{prefix}_cpu_s": cpu}
     out.update({f"{prefix}_{k}_pct": 100.0 * v / wall for k, v in parts.items()})
+    return out
+
+
+def _subclasses(cls) -> list:
+    out = []
+    for c in cls.__subclasses__():
+        out += [c] + _subclasses(c)
     return out
 
 
