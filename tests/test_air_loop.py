@@ -3,6 +3,7 @@ rate limits exact at the control tick, ground effect seen by MuJoCo over the dec
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -164,15 +165,21 @@ def test_turbulence_and_wind_reach_the_fuselage_and_are_seeded():
 
 
 def test_presets_and_the_redesigned_cascade():
-    from heli_mj.control.cascade import REALISTIC_CASCADE, CascadeConfig
+    from heli_mj.control.cascade import REALISTIC_AIR_CASCADE, REALISTIC_CASCADE, CascadeConfig
     from heli_mj.missions.presets import REALISTIC_AIR, preset
 
     assert preset("thesis").air.still and preset("realistic").air.still
     assert preset("thesis").cascade == CascadeConfig()
     full = preset("realistic_air")
     assert full.air == REALISTIC_AIR and full.actuators.realistic
-    assert full.cascade == REALISTIC_CASCADE and full.sensing.realistic
-    # realistic actuators on any preset get the cascade designed for them
+    assert full.cascade == REALISTIC_AIR_CASCADE and full.sensing.realistic
+    # realistic_air's is the redesigned cascade with the terminal attitude on (issue 14)
+    assert REALISTIC_AIR_CASCADE.terminal_attitude_s > 0.0
+    assert full.cascade == dataclasses.replace(REALISTIC_CASCADE, terminal_attitude_s=0.5,
+                                               terminal_lead_s=0.1)
+    assert preset("realistic").cascade.terminal_attitude_s == 0.0
+    assert preset("realistic_air", actuators_mode="ideal").cascade == CascadeConfig()
+    # realistic actuators on any other preset get the cascade designed for them
     assert preset("thesis", actuators_mode="realistic").cascade == REALISTIC_CASCADE
     assert preset("realistic_air", air_overrides={"turbulence": "light"}).air.turbulence \
         == "light"
@@ -211,3 +218,20 @@ def test_the_ambient_turbulence_takes_w20_from_the_wind_over_deck():
     light = AirLoop(sc, AirConfig(turbulence="light", wind_over_deck=10.0), ActuatorsConfig(),
                     dt=0.004)
     assert light.turbulence.w20 == pytest.approx(5.0)
+
+
+def test_terminal_attitude_lands_realistic_air_row_0_5_without_the_relative_rotation():
+    """Issue 14: at dt_pf = 0.5 s the realistic_air helicopter reached the deck (level at t_m,
+    pitching at 28 deg/s) rotating against it; its skid closed at 0.54 m/s (unsafe) while its
+    centre of gravity closed at 0.22 m/s. With the plan's attitude followed over the last
+    0.5 s the skid closes about as fast as the centre of gravity, and the landing is safe."""
+    from heli_mj.control.cascade import REALISTIC_CASCADE
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
+
+    on = land(preset("realistic_air", dt_pf=0.5))
+    off = land(preset("realistic_air", dt_pf=0.5, cascade=REALISTIC_CASCADE))
+    assert off["v_norm"] > 0.47 and not off["safe"]
+    assert off["v_norm"] - off["v_norm_cg"] > 0.2  # the rotation's share
+    assert on["safe"] and on["v_norm"] < 0.3 and on["bounces"] == 0
+    assert on["v_norm"] - on["v_norm_cg"] < 0.05

@@ -92,3 +92,49 @@ def test_fast_cascade_equals_the_composed_controllers():
                                    rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(fast.last_euler_rate_ref, ref.last_euler_rate_ref,
                                    rtol=1e-12, atol=1e-12)
+
+
+def test_terminal_weight_ramps_smoothly_to_one_before_t_m():
+    from heli_mj.control.cascade import terminal_weight
+
+    t_m, T = 10.0, 0.5
+    assert terminal_weight(9.0, t_m, T) == 0.0
+    assert terminal_weight(t_m - T, t_m, T) == 0.0
+    assert terminal_weight(t_m - 0.375, t_m, T) == pytest.approx(0.5)
+    assert terminal_weight(t_m - 0.25, t_m, T) == 1.0
+    assert terminal_weight(t_m + 1.0, t_m, T) == 1.0  # after t_m, until the skids touch
+    assert terminal_weight(t_m, t_m, 0.0) == 0.0  # off
+    w = [terminal_weight(t, t_m, T) for t in np.linspace(t_m - T, t_m - 0.25, 51)]
+    assert np.all(np.diff(w) >= 0.0)
+    assert np.max(np.abs(np.diff(w))) < 0.04  # no step: a cubic ramp over 50 samples
+
+
+def test_attitude_target_blends_the_attitude_reference_for_one_step():
+    from heli_mj.control.cascade import REALISTIC_AIR_CASCADE
+
+    rng = np.random.default_rng(3)
+    free = CascadeController(P, 0.004, REALISTIC_AIR_CASCADE)
+    held = CascadeController(P, 0.004, REALISTIC_AIR_CASCADE)
+    target, rate = np.radians([3.0, -4.0, 1.0]), np.radians([14.0, 28.0, -5.0])
+    for k in range(40):
+        x = rng.normal(scale=[0.1] * 6 + [0.05] * 6)
+        pos, vel, acc = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+        u_free = free.command(x, pos, vel, acc)
+        if k == 20:  # full weight: the attitude loop's reference is the target
+            held.set_attitude_target(target, rate, 1.0)
+        elif k == 30:  # half weight: halfway between
+            held.set_attitude_target(target, rate, 0.5)
+        u_held = held.command(x, pos, vel, acc)
+        if k == 20:
+            np.testing.assert_allclose(held.last_euler_ref, target, atol=1e-12)
+            np.testing.assert_allclose(held.last_euler_rate_ref, rate, atol=1e-12)
+            assert np.abs(u_held[[0, 1, 3]] - u_free[[0, 1, 3]]).max() > 1e-3
+        elif k == 30:
+            np.testing.assert_allclose(held.last_euler_ref,
+                                       0.5 * (free.last_euler_ref + target), atol=1e-12)
+        elif k < 20:  # before any target: the same controller
+            np.testing.assert_array_equal(u_held, u_free)
+        # the translational loop (the collective) is not steered by the target
+        assert u_held[2] == u_free[2]
+    # a target holds for one step: afterwards the reference is the translational loop's again
+    np.testing.assert_array_equal(held.last_euler_ref, free.last_euler_ref)

@@ -150,6 +150,9 @@ class CampaignConfig:
                 d["base"].pop(name, None)
         if self.base.cascade.flap_lag == 0.0:  # the cascades of earlier versions
             d["base"]["cascade"].pop("flap_lag", None)
+        for name in ("terminal_attitude_s", "terminal_lead_s"):  # (issue 14's, when off)
+            if getattr(self.base.cascade, name) == 0.0:
+                d["base"]["cascade"].pop(name, None)
         if self.base.hold_down == 0.0:  # the landings of earlier versions
             d["base"].pop("hold_down", None)
         for name in ("friction_range", "wind_over_deck_range", "turbulence_levels"):

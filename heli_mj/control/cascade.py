@@ -3,13 +3,14 @@ with reference rates from the approximate differentiator s / (1 + 0.01 s)^2."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
 
 from heli_mj.control import _kernels
-from heli_mj.control.attitude import THESIS_POLES, AttitudeController, FlapModel
+from heli_mj.control.attitude import THESIS_POLES, AttitudeController, FlapModel, wrap_angle
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
 from heli_mj.model.params import HeliParams
 
@@ -31,6 +32,15 @@ class CascadeConfig:
     # Beyond the thesis: the tip-path plane's lag behind the cyclic the attitude law is designed
     # for (s; 0: none, the thesis's six poles; > 0: eight poles, see AttitudeController)
     flap_lag: float = 0.0
+    # Beyond the thesis, for a touchdown on a rotating deck: over the last
+    # `terminal_attitude_s` before the landing moment t_m, and after it until the skids touch,
+    # the attitude loop's reference (Theta_ref and its rate) blends from the translational
+    # loop's to one handed in by the pilot (`CascadeController.set_attitude_target`; the
+    # landing pilot hands the plan's attitude, which eq. 6.13 ends on the deck's attitude and
+    # angular velocity), sampled `terminal_lead_s` ahead to make up for the lagging rotor
+    # (0: off, the thesis's cascade)
+    terminal_attitude_s: float = 0.0
+    terminal_lead_s: float = 0.0
 
 
 # The thesis's cascade (4.3): no tilt compensation. The free flights of ch. 4-5 use it; the
@@ -55,6 +65,29 @@ REALISTIC_CASCADE = CascadeConfig(
     Qu=(0.05, 10.0, 10.0, 10.0),
     flap_lag=REALISTIC_FLAP_LAG,
 )
+
+# realistic_air's cascade (issue 14): REALISTIC_CASCADE with the terminal attitude on. In
+# moderate turbulence through the lagging rotor the helicopter reached eq. 6.1's deck (level
+# at t_m but pitching at up to 28 deg/s) rotating against it: the skids closed at 0.37-0.54
+# m/s while the centre of gravity closed at 0.1-0.2 m/s. Following the plan's attitude over
+# the last 0.5 s (full weight from 0.25 s before t_m), 0.1 s ahead (about the lag plus the
+# 16 ms delay), the skids close about as fast as the centre of gravity
+REALISTIC_AIR_CASCADE = dataclasses.replace(
+    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1)
+
+
+def terminal_weight(t: float, t_m: float, window_s: float) -> float:
+    """The weight (0..1) of the pilot's attitude target at time t for a landing moment t_m:
+    0 until t_m - window_s, a smooth cubic ramp to 1 at t_m - window_s / 2, then 1 (and after
+    t_m); 0 with window_s <= 0."""
+    if window_s <= 0.0:
+        return 0.0
+    s = (t - (t_m - window_s)) / (0.5 * window_s)
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * (3.0 - 2.0 * s)
 
 
 def cascade_for(realistic_actuators: bool) -> CascadeConfig:
@@ -138,9 +171,21 @@ class CascadeController:
         # the last tick: rotor inputs, Theta_ref, Theta_dot_ref (`_kernels.OUT_*`)
         self._out = np.zeros(_kernels.N_OUT)
         self._out[2] = params.m * params.g
+        self._att_target: tuple | None = None  # (Theta, Theta_dot, weight), the next step's
+
+    def set_attitude_target(self, euler: np.ndarray, euler_rate: np.ndarray,
+                            weight: float) -> None:
+        """For the next `command` only: blend the attitude loop's reference (Theta_ref, its
+        rate) from the translational loop's towards `euler`, `euler_rate` (rad, rad/s) by
+        `weight` in [0, 1] (`CascadeConfig.terminal_attitude_s`). The differentiator keeps
+        following the translational loop's Theta_ref, so the blend can end without a jump."""
+        self._att_target = (np.asarray(euler, dtype=float),
+                            np.asarray(euler_rate, dtype=float),
+                            min(max(float(weight), 0.0), 1.0))
 
     def reset(self) -> None:
         self.translational.reset()
+        self._att_target = None
         if self.flap is not None:
             self.flap.reset()
         self.diff.started = False
@@ -157,7 +202,8 @@ class CascadeController:
         """One control step: the equations of `command_reference` (which composes the
         controller classes' own calls) in one compiled call (`_kernels.cascade_tick`); a test
         checks that both agree."""
-        if self.diff2 is not None or not self.config.rate_reference or self.flap is not None:
+        if (self.diff2 is not None or not self.config.rate_reference or self.flap is not None
+                or self._att_target is not None):
             return self.command_reference(x, pos_ref, vel_ref, acc_ref)
         tr, df = self.translational, self.diff
         out = self._out
@@ -212,6 +258,11 @@ class CascadeController:
         euler_rate_ref = self.diff(euler_ref)  # 4.3.6
         if not self.config.rate_reference:
             euler_rate_ref = np.zeros(3)
+        target, self._att_target = self._att_target, None
+        if target is not None and target[2] > 0.0:  # the pilot's terminal attitude
+            e_t, r_t, w = target
+            euler_ref = euler_ref + w * wrap_angle(e_t - euler_ref)
+            euler_rate_ref = (1.0 - w) * euler_rate_ref + w * r_t
         euler_acc_ref = self.diff2(euler_rate_ref) if self.diff2 is not None else None
         fm = self.flap
         if fm is not None and fm.state is None:  # the tip-path plane at rest at equilibrium

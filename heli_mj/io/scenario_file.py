@@ -45,12 +45,11 @@ from typing import Any
 import numpy as np
 
 from heli_mj.campaign.config import BACKENDS, CampaignConfig
-from heli_mj.control.cascade import cascade_for
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.files import read_small_file
 from heli_mj.missions.hover_config import HoverConfig
 from heli_mj.missions.landing_config import LandingConfig
-from heli_mj.missions.presets import DEFAULT_PRESET, PRESETS, preset
+from heli_mj.missions.presets import DEFAULT_PRESET, PRESETS, preset, preset_cascade
 from heli_mj.missions.scenario import DeckSpec, GustSpec
 from heli_mj.model.params import HeliParams
 from heli_mj.settings import allowed_text, check_settings, check_value, setting
@@ -531,7 +530,7 @@ def load(path: str | Path | None = None, *, preset_name: str | None = None,
     landing = layered(preset(name), "landing")
     # the cascade follows the actuators unless one was given, as in `presets.preset`
     if not any("cascade" in layer.get("landing", {}) for layer in (file, cli)):
-        landing = dataclasses.replace(landing, cascade=cascade_for(landing.actuators.realistic))
+        landing = dataclasses.replace(landing, cascade=preset_cascade(name, landing.actuators))
     heli = layered(HeliParams(), "helicopter")
     sc = Scenario(
         preset=name, landing=landing, deck=layered(DeckSpec(), "deck"),

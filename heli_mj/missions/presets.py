@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from heli_mj.control.cascade import cascade_for
+from heli_mj.control.cascade import REALISTIC_AIR_CASCADE, CascadeConfig, cascade_for
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
@@ -73,6 +73,15 @@ CLI_DEFAULT_PRESET = "realistic"
 SWEEP_PRESETS = ("thesis", "realistic")
 
 
+def preset_cascade(name: str, actuators: ActuatorsConfig) -> CascadeConfig:
+    """The cascade preset `name` flies through `actuators` unless one is chosen: the one
+    redesigned for realistic actuators (`cascade_for`), with the terminal attitude on in
+    realistic_air (`REALISTIC_AIR_CASCADE`); the landing's default with ideal ones."""
+    if name == "realistic_air" and actuators.realistic:
+        return REALISTIC_AIR_CASCADE
+    return cascade_for(actuators.realistic)
+
+
 def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     """The named configuration, with `overrides` (LandingConfig fields; `sensing_mode` and
     `vision` set the sensing switches, `predictor` the deck predictor, `air_overrides`
@@ -100,7 +109,7 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     if act_mode is not None:
         actuators = dataclasses.replace(actuators, mode=act_mode)
     if "cascade" not in overrides:
-        overrides["cascade"] = cascade_for(actuators.realistic)
+        overrides["cascade"] = preset_cascade(name, actuators)
     gear_kw = {k: v for k, v in (("mode", overrides.pop("gear_mode", None)),
                                  ("deck_friction", overrides.pop("deck_friction", None)))
                if v is not None}
