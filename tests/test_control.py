@@ -97,16 +97,21 @@ def test_fast_cascade_equals_the_composed_controllers():
 def test_terminal_weight_ramps_smoothly_to_one_before_t_m():
     from heli_mj.control.cascade import terminal_weight
 
-    t_m, T = 10.0, 0.5
-    assert terminal_weight(9.0, t_m, T) == 0.0
-    assert terminal_weight(t_m - T, t_m, T) == 0.0
-    assert terminal_weight(t_m - 0.375, t_m, T) == pytest.approx(0.5)
-    assert terminal_weight(t_m - 0.25, t_m, T) == 1.0
-    assert terminal_weight(t_m + 1.0, t_m, T) == 1.0  # after t_m, until the skids touch
-    assert terminal_weight(t_m, t_m, 0.0) == 0.0  # off
-    w = [terminal_weight(t, t_m, T) for t in np.linspace(t_m - T, t_m - 0.25, 51)]
-    assert np.all(np.diff(w) >= 0.0)
-    assert np.max(np.abs(np.diff(w))) < 0.04  # no step: a cubic ramp over 50 samples
+    t_m, T, hold = 10.0, 0.5, 0.15
+    assert terminal_weight(9.0, t_m, T, hold) == 0.0
+    assert terminal_weight(t_m - T, t_m, T, hold) == 0.0
+    assert terminal_weight(t_m - 0.375, t_m, T, hold) == pytest.approx(0.5)
+    assert terminal_weight(t_m - 0.25, t_m, T, hold) == 1.0
+    assert terminal_weight(t_m + hold, t_m, T, hold) == 1.0  # held past t_m
+    assert terminal_weight(t_m + hold + 0.125, t_m, T, hold) == pytest.approx(0.5)
+    assert terminal_weight(t_m + hold + 0.25, t_m, T, hold) == 0.0  # released
+    assert terminal_weight(t_m + 5.0, t_m, T, hold) == 0.0
+    assert terminal_weight(t_m, t_m, 0.0, hold) == 0.0  # off
+    up = [terminal_weight(t, t_m, T, hold) for t in np.linspace(t_m - T, t_m - 0.25, 51)]
+    down = [terminal_weight(t, t_m, T, hold) for t in np.linspace(t_m + hold, t_m + 0.4, 51)]
+    assert np.all(np.diff(up) >= 0.0) and np.all(np.diff(down) <= 0.0)
+    # no step: cubic ramps over 50 samples
+    assert max(np.max(np.abs(np.diff(up))), np.max(np.abs(np.diff(down)))) < 0.04
 
 
 def test_attitude_target_blends_the_attitude_reference_for_one_step():

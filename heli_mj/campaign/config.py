@@ -150,7 +150,8 @@ class CampaignConfig:
                 d["base"].pop(name, None)
         if self.base.cascade.flap_lag == 0.0:  # the cascades of earlier versions
             d["base"]["cascade"].pop("flap_lag", None)
-        for name in ("terminal_attitude_s", "terminal_lead_s"):  # (issue 14's, when off)
+        # issue 14's terminal attitude, when off
+        for name in ("terminal_attitude_s", "terminal_lead_s", "terminal_hold_s"):
             if getattr(self.base.cascade, name) == 0.0:
                 d["base"]["cascade"].pop(name, None)
         if self.base.hold_down == 0.0:  # the landings of earlier versions

@@ -111,7 +111,8 @@ def sample_row(cfg: CampaignConfig, index: int) -> dict:
             landing_dict.pop(name)
     if landing.cascade.flap_lag == 0.0:
         landing_dict["cascade"].pop("flap_lag")
-    for name in ("terminal_attitude_s", "terminal_lead_s"):  # (issue 14's, when off)
+    # issue 14's terminal attitude, when off
+    for name in ("terminal_attitude_s", "terminal_lead_s", "terminal_hold_s"):
         if getattr(landing.cascade, name) == 0.0:
             landing_dict["cascade"].pop(name)
     if landing.hold_down == 0.0:  # the landings of earlier versions

@@ -33,14 +33,16 @@ class CascadeConfig:
     # for (s; 0: none, the thesis's six poles; > 0: eight poles, see AttitudeController)
     flap_lag: float = 0.0
     # Beyond the thesis, for a touchdown on a rotating deck: over the last
-    # `terminal_attitude_s` before the landing moment t_m, and after it until the skids touch,
-    # the attitude loop's reference (Theta_ref and its rate) blends from the translational
-    # loop's to one handed in by the pilot (`CascadeController.set_attitude_target`; the
-    # landing pilot hands the plan's attitude, which eq. 6.13 ends on the deck's attitude and
-    # angular velocity), sampled `terminal_lead_s` ahead to make up for the lagging rotor
-    # (0: off, the thesis's cascade)
+    # `terminal_attitude_s` before the landing moment t_m and `terminal_hold_s` after it, the
+    # attitude loop's reference (Theta_ref and its rate) blends from the translational loop's
+    # to one handed in by the pilot (`CascadeController.set_attitude_target`; the landing
+    # pilot hands the plan's attitude, which eq. 6.13 ends on the deck's attitude and angular
+    # velocity), sampled `terminal_lead_s` ahead to make up for the lagging rotor; then back
+    # to the translational loop's over terminal_attitude_s / 2 (a helicopter that follows a
+    # deck tilting away from level long after t_m is pushed across it) (0: off, the thesis's)
     terminal_attitude_s: float = 0.0
     terminal_lead_s: float = 0.0
+    terminal_hold_s: float = 0.0
 
 
 # The thesis's cascade (4.3): no tilt compensation. The free flights of ch. 4-5 use it; the
@@ -68,21 +70,24 @@ REALISTIC_CASCADE = CascadeConfig(
 
 # realistic_air's cascade (issue 14): REALISTIC_CASCADE with the terminal attitude on. In
 # moderate turbulence through the lagging rotor the helicopter reached eq. 6.1's deck (level
-# at t_m but pitching at up to 28 deg/s) rotating against it: the skids closed at 0.37-0.54
-# m/s while the centre of gravity closed at 0.1-0.2 m/s. Following the plan's attitude over
-# the last 0.5 s (full weight from 0.25 s before t_m), 0.1 s ahead (about the lag plus the
-# 16 ms delay), the skids close about as fast as the centre of gravity
+# at t_m but pitching at up to 28 deg/s) rotating against it: the skids closed at up to 0.54
+# m/s while the centre of gravity closed at 0.1-0.25 m/s. Following the plan's attitude over
+# the last 0.5 s (full weight from 0.25 s before t_m to 0.15 s after, none from 0.4 s
+# after), 0.1 s ahead (about the lag plus the 16 ms delay), the skids close about as fast
+# as the centre of gravity
 REALISTIC_AIR_CASCADE = dataclasses.replace(
-    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1)
+    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1, terminal_hold_s=0.15)
 
 
-def terminal_weight(t: float, t_m: float, window_s: float) -> float:
+def terminal_weight(t: float, t_m: float, window_s: float, hold_s: float = 0.0) -> float:
     """The weight (0..1) of the pilot's attitude target at time t for a landing moment t_m:
-    0 until t_m - window_s, a smooth cubic ramp to 1 at t_m - window_s / 2, then 1 (and after
-    t_m); 0 with window_s <= 0."""
+    0 until t_m - window_s, a smooth cubic ramp to 1 at t_m - window_s / 2, 1 until
+    t_m + hold_s, the same ramp back to 0 at t_m + hold_s + window_s / 2, then 0; 0 with
+    window_s <= 0."""
     if window_s <= 0.0:
         return 0.0
-    s = (t - (t_m - window_s)) / (0.5 * window_s)
+    half = 0.5 * window_s
+    s = min((t - (t_m - window_s)) / half, (t_m + hold_s + half - t) / half)
     if s <= 0.0:
         return 0.0
     if s >= 1.0:

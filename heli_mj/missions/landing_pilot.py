@@ -641,15 +641,15 @@ class LandingPilot(BasePilot):
         return self._track.command(obs)
 
     def _terminal_attitude(self, t: float) -> None:
-        """Over the cascade's `terminal_attitude_s` before t_m, and after it, hand the
-        attitude loop the plan's attitude and Euler rates `terminal_lead_s` ahead: the deck's
-        at t_m (eq. 6.13) and the deck's after it (the reference's tail), so the skids meet a
-        deck rotating with the helicopter (`CascadeConfig.terminal_attitude_s`)."""
+        """Around t_m (`terminal_weight`), hand the attitude loop the plan's attitude and
+        Euler rates `terminal_lead_s` ahead: the deck's at t_m (eq. 6.13) and the deck's after
+        it (the reference's tail), so the skids meet a deck rotating with the helicopter
+        (`CascadeConfig.terminal_attitude_s`)."""
         c = self.cfg.cascade
         if (c.terminal_attitude_s <= 0.0 or self.phase != "touchdown" or self.t_m is None
                 or not hasattr(self.ref_fn, "sample")):
             return
-        w = terminal_weight(t, self.t_m, c.terminal_attitude_s)
+        w = terminal_weight(t, self.t_m, c.terminal_attitude_s, c.terminal_hold_s)
         if w > 0.0:
             ref = self.ref_fn.sample(float(t + c.terminal_lead_s))
             self.cascade.set_attitude_target(ref[9:12], ref[12:15], w)

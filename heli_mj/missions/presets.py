@@ -15,14 +15,16 @@
 - "realistic_air": "realistic" in the air and through the actuators of `REALISTIC_AIR` and
   `REALISTIC_ACTUATORS`: moderate turbulence, 10 m/s wind over deck with the hangar's airwake,
   ground effect, the rotor in moving air, servos with rate limits and saturation, the 0.12 s
-  flapping lag and a 16 ms delay, flown by the cascade redesigned for them
-  (`REALISTIC_CASCADE`), replanning from its own reference (through the lagging rotor the
-  loop closed through the planner on the measured state is unstable) and holding the skids
-  down after touchdown with the collective below flat pitch (`HOLD_DOWN`). Kept apart from
-  "realistic" until it lands the 14 of Table 7.1 (README, "Air and actuators in the loop").
+  flapping lag and a 16 ms delay, flown by the cascade redesigned for them with the terminal
+  attitude on (`REALISTIC_AIR_CASCADE`: over the last 0.5 s the attitude loop follows the
+  plan's attitude and rates, the deck's at t_m), replanning from its own reference (through
+  the lagging rotor the loop closed through the planner on the measured state is unstable)
+  and holding the skids down after touchdown with the collective below flat pitch
+  (`HOLD_DOWN`). Kept apart from "realistic", whose figures stay those of ideal actuators in
+  still air (README, "Air and actuators in the loop").
 
 Realistic actuators without a cascade chosen by the caller get the redesigned cascade: the
-thesis's is unstable with the flapping lag (heli_mj.control.margins).
+thesis's is unstable with the flapping lag (heli_mj.control.margins); `preset_cascade`.
 
 Defaults: the Python API (`preset()`, `LandingConfig()`, `land()`, `scenario_file.load`) is the
 thesis's (`DEFAULT_PRESET`); the command line's `heli-mj land`, `campaign` and `config` fly
