@@ -176,7 +176,7 @@ def test_presets_and_the_redesigned_cascade():
     # realistic_air's is the redesigned cascade with the terminal attitude on (issue 14)
     assert REALISTIC_AIR_CASCADE.terminal_attitude_s > 0.0
     assert full.cascade == dataclasses.replace(REALISTIC_CASCADE, terminal_attitude_s=0.5,
-                                               terminal_lead_s=0.1, terminal_hold_s=0.15)
+                                               terminal_lead_s=0.1, terminal_hold_s=0.35)
     assert preset("realistic").cascade.terminal_attitude_s == 0.0
     assert preset("realistic_air", actuators_mode="ideal").cascade == CascadeConfig()
     # realistic actuators on any other preset get the cascade designed for them

@@ -72,11 +72,12 @@ REALISTIC_CASCADE = CascadeConfig(
 # moderate turbulence through the lagging rotor the helicopter reached eq. 6.1's deck (level
 # at t_m but pitching at up to 28 deg/s) rotating against it: the skids closed at up to 0.54
 # m/s while the centre of gravity closed at 0.1-0.25 m/s. Following the plan's attitude over
-# the last 0.5 s (full weight from 0.25 s before t_m to 0.15 s after, none from 0.4 s
-# after), 0.1 s ahead (about the lag plus the 16 ms delay), the skids close about as fast
-# as the centre of gravity
+# the last 0.5 s (full weight from 0.25 s before t_m to 0.35 s after, none from 0.6 s
+# after: in the sweep the skids met the deck from 0.19 s before t_m to 0.35 s after), 0.1 s
+# ahead (about the lag plus the 16 ms delay), the skids close about as fast as the centre of
+# gravity
 REALISTIC_AIR_CASCADE = dataclasses.replace(
-    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1, terminal_hold_s=0.15)
+    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1, terminal_hold_s=0.35)
 
 
 def terminal_weight(t: float, t_m: float, window_s: float, hold_s: float = 0.0) -> float:
