@@ -143,3 +143,12 @@ def test_attitude_target_blends_the_attitude_reference_for_one_step():
         assert u_held[2] == u_free[2]
     # a target holds for one step: afterwards the reference is the translational loop's again
     np.testing.assert_array_equal(held.last_euler_ref, free.last_euler_ref)
+
+
+@pytest.mark.parametrize("field,value", [("terminal_attitude_s", -0.1), ("terminal_lead_s", 2.0),
+                                         ("terminal_hold_s", float("nan"))])
+def test_terminal_attitude_settings_are_checked(field, value):
+    from heli_mj.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"CascadeConfig.{field}="):
+        CascadeConfig(**{field: value})

@@ -12,6 +12,7 @@ from scipy.signal import cont2discrete, tf2ss
 from heli_mj.control import _kernels
 from heli_mj.control.attitude import THESIS_POLES, AttitudeController, FlapModel, wrap_angle
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
+from heli_mj.errors import ConfigError
 from heli_mj.model.params import HeliParams
 
 
@@ -38,11 +39,19 @@ class CascadeConfig:
     # to one handed in by the pilot (`CascadeController.set_attitude_target`; the landing
     # pilot hands the plan's attitude, which eq. 6.13 ends on the deck's attitude and angular
     # velocity), sampled `terminal_lead_s` ahead to make up for the lagging rotor; then back
-    # to the translational loop's over terminal_attitude_s / 2 (a helicopter that follows a
-    # deck tilting away from level long after t_m is pushed across it) (0: off, the thesis's)
+    # to the translational loop's over terminal_attitude_s / 2 (a helicopter that keeps
+    # following a deck tilting away from level is driven across it) (0: off, the thesis's)
     terminal_attitude_s: float = 0.0
     terminal_lead_s: float = 0.0
     terminal_hold_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, hi in (("terminal_attitude_s", 10.0), ("terminal_lead_s", 1.0),
+                         ("terminal_hold_s", 10.0)):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0.0 <= v <= hi):
+                raise ConfigError(f"CascadeConfig.{name}={v!r}: must be a number of seconds "
+                                  f"in [0, {hi:g}]")
 
 
 # The thesis's cascade (4.3): no tilt compensation. The free flights of ch. 4-5 use it; the

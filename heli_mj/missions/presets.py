@@ -18,11 +18,10 @@
   flapping lag and a 16 ms delay, flown by the cascade redesigned for them with the terminal
   attitude on (`REALISTIC_AIR_CASCADE`: from 0.5 s before t_m to 0.35 s after it the
   attitude loop follows the plan's attitude and rates, the deck's at t_m), replanning from
-  its own reference (through
-  the lagging rotor the loop closed through the planner on the measured state is unstable)
-  and holding the skids down after touchdown with the collective below flat pitch
-  (`HOLD_DOWN`). Kept apart from "realistic", whose figures stay those of ideal actuators in
-  still air (README, "Air and actuators in the loop").
+  its own reference (through the lagging rotor the loop closed through the planner on the
+  measured state is unstable) and holding the skids down after touchdown with the collective
+  below flat pitch (`HOLD_DOWN`). Kept apart from "realistic", whose figures stay those of
+  ideal actuators in still air (README, "Air and actuators in the loop").
 
 Realistic actuators without a cascade chosen by the caller get the redesigned cascade: the
 thesis's is unstable with the flapping lag (heli_mj.control.margins); `preset_cascade`.
