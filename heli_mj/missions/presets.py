@@ -16,14 +16,16 @@
 - "realistic_air": "realistic" in the air and through the actuators of `REALISTIC_AIR` and
   `REALISTIC_ACTUATORS`: moderate turbulence, 10 m/s wind over deck with the hangar's airwake,
   ground effect, the rotor in moving air, servos with rate limits and saturation, the 0.12 s
-  flapping lag and a 16 ms delay, flown by the cascade redesigned for them
-  (`REALISTIC_CASCADE`), replanning from its own reference (through the lagging rotor the
-  loop closed through the planner on the measured state is unstable) and holding the skids
-  down after touchdown with the collective below flat pitch (`HOLD_DOWN`). Kept apart from
-  "realistic" until it lands the 14 of Table 7.1 (README, "Air and actuators in the loop").
+  flapping lag and a 16 ms delay, flown by the cascade redesigned for them with the terminal
+  attitude on (`REALISTIC_AIR_CASCADE`: from 0.5 s before t_m to 0.35 s after it the
+  attitude loop follows the plan's attitude and rates, the deck's at t_m), replanning from
+  its own reference (through the lagging rotor the loop closed through the planner on the
+  measured state is unstable) and holding the skids down after touchdown with the collective
+  below flat pitch (`HOLD_DOWN`). Kept apart from "realistic", whose figures stay those of
+  ideal actuators in still air (README, "Air and actuators in the loop").
 
 Realistic actuators without a cascade chosen by the caller get the redesigned cascade: the
-thesis's is unstable with the flapping lag (heli_mj.control.margins).
+thesis's is unstable with the flapping lag (heli_mj.control.margins); `preset_cascade`.
 
 Defaults: the Python API (`preset()`, `LandingConfig()`, `land()`, `scenario_file.load`) is the
 thesis's (`DEFAULT_PRESET`); the command line's `heli-mj land`, `campaign` and `config` fly
@@ -36,7 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from heli_mj.control.cascade import cascade_for
+from heli_mj.control.cascade import REALISTIC_AIR_CASCADE, CascadeConfig, cascade_for
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
@@ -74,6 +76,15 @@ CLI_DEFAULT_PRESET = "realistic"
 SWEEP_PRESETS = ("thesis", "realistic")
 
 
+def preset_cascade(name: str, actuators: ActuatorsConfig) -> CascadeConfig:
+    """The cascade preset `name` flies through `actuators` unless one is chosen: the one
+    redesigned for realistic actuators (`cascade_for`), with the terminal attitude on in
+    realistic_air (`REALISTIC_AIR_CASCADE`); the landing's default with ideal ones."""
+    if name == "realistic_air" and actuators.realistic:
+        return REALISTIC_AIR_CASCADE
+    return cascade_for(actuators.realistic)
+
+
 def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     """The named configuration, with `overrides` (LandingConfig fields; `sensing_mode` and
     `vision` set the sensing switches, `predictor` the deck predictor, `air_overrides`
@@ -101,7 +112,7 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     if act_mode is not None:
         actuators = dataclasses.replace(actuators, mode=act_mode)
     if "cascade" not in overrides:
-        overrides["cascade"] = cascade_for(actuators.realistic)
+        overrides["cascade"] = preset_cascade(name, actuators)
     gear_kw = {k: v for k, v in (("mode", overrides.pop("gear_mode", None)),
                                  ("deck_friction", overrides.pop("deck_friction", None)))
                if v is not None}
