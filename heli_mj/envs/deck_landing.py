@@ -267,7 +267,7 @@ class DeckLandingEnv(gymnasium.Env):
             run.sim.perception = self._ahead
         run.feed.warm_up(float(run.scene.data.time))  # the deck observed before the run
         if isinstance(run.pilot, OffsetLandingPilot):
-            run.pilot.start(run.x0)
+            run.pilot.start(run.x_pilot0)
         self._done = False
         self._outcome: str | None = None
         self._t_contact: float | None = None

@@ -36,7 +36,7 @@ class LandingPilotPolicy:
             self._episode = run
             self._pilot = LandingPilot(run.params, run.cfg, run.deck, env.tick_s,
                                        predicted=run.feed.deck())
-            self._pilot.start(run.x0)
+            self._pilot.start(run.x_pilot0)
         pilot = self._pilot
         t_c = info.get("t_contact")
         if t_c is not None and pilot.t_touchdown is None:

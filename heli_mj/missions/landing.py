@@ -99,6 +99,13 @@ class LandingSetup:
     x0: np.ndarray
     feed: DeckFeed
 
+    @property
+    def x_pilot0(self) -> np.ndarray:
+        """The start state the pilot plans from: its filter's initial estimate in a realistic
+        run (the true x0 plus a draw from the filter's initial spreads), x0 itself in the
+        thesis's perfect sensing."""
+        return self.x0 if self.onboard is None else self.onboard.x_init.copy()
+
 
 def build_landing(
     cfg: LandingConfig | None = None,
@@ -179,7 +186,7 @@ def fly_sim(
                                               run.onboard, run.watch)
     wall0 = time.perf_counter()
     run.feed.warm_up(float(run.scene.data.time))  # the observation before the run
-    pilot.start(run.x0)
+    pilot.start(run.x_pilot0)
 
     def result() -> dict:
         r = judge.result()
