@@ -123,6 +123,19 @@ class DeckPredictionConfig:
                              "heave error makes the contact early rather than late, m", lo=0.0,
                              hi=0.2)
     press_s: float = setting(0.5, "... over this long, s", lo=0.0, hi=5.0, open_lo=True)
+    # the deck guard (beyond the thesis; `heli_mj.missions.landing_pilot.DeckGuard`): the
+    # reference never closes on the deck as the newest prediction has it now (the nowcast, fed
+    # the helicopter's own altimeter and tag readings) faster than a braking law allows, so a
+    # deck higher or rising faster than predicted at t_m is met slowly (a flare) and a
+    # go-around or a hover is lifted clear of a rising deck
+    guard_decel: float = setting(0.35, "uncertain decision: the deck guard's braking, m/s^2: "
+                                 "closing speed at most sqrt(guard_speed^2 + 2 guard_decel "
+                                 "gap) (0: no guard)", lo=0.0, hi=20.0)
+    guard_speed: float = setting(0.2, "... closing speed allowed at contact, m/s", lo=0.0,
+                                 hi=5.0, open_lo=True)
+    guard_clearance: float = setting(0.6, "... outside the touchdown phase (approach, hover, "
+                                     "go-around), the skids kept this far above the deck, m",
+                                     lo=0.0, hi=20.0)
     relative: str = setting("auto", "feed the deck predictor the pad heights the pilot's own "
                             "altimeter and tag readings give, beside the ship link (auto: for "
                             "a measured predictor; needs realistic sensing)", choices=RETARGETS)

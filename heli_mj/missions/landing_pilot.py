@@ -33,6 +33,8 @@ from heli_mj.sim.observation import Observation
 from heli_mj.world.deck import DeckMotion
 
 _TAIL_S = 6.5  # s of deck samples after t_m a plan's reference asks for (its 5 s tail + lead)
+# the hover is raised when the measured pad rises this much above the highest it was set on (m)
+_RAISE_STEP = 0.1
 
 
 class LandingPilot(BasePilot):
@@ -94,6 +96,10 @@ class LandingPilot(BasePilot):
             sensing.camera if sensing.vision != "off" else None)
             if self.pcfg.relative_on and sensing.realistic and not self.deck.is_oracle
             else None)
+        # the deck guard (`DeckGuard`) under the uncertain decision
+        self.guard = (DeckGuard(self.pcfg.guard_decel, self.pcfg.guard_speed,
+                                self.pcfg.guard_clearance, cfg.mpc.skid_offset)
+                      if self.uncertain and self.pcfg.guard_decel > 0.0 else None)
         self._report = PilotReport()
         self._u_at_touchdown = None
         self.stop_at = np.inf
@@ -450,8 +456,34 @@ class LandingPilot(BasePilot):
         """Uncertain timing: no time left in the run for a touchdown at t_m and its watch."""
         return self.uncertain and t_m + 3.5 > self.cfg.max_time
 
+    def _raise_hover(self, t: float, x: np.ndarray) -> bool:
+        """Under uncertainty, hovering: once the measured pad has risen more than
+        `_RAISE_STEP` above the highest position the hover was set on, move the hover up to
+        `hover_clearance` above the new highest and fly there (an approach plan; the wait for
+        a landing moment goes on). True if the hover was raised."""
+        feed = self.deck.feed
+        if not self.uncertain or feed is None or not math.isfinite(feed.z_min):
+            return False
+        z = feed.z_min - self.pcfg.hover_clearance
+        if z >= self.hover_point[2] - _RAISE_STEP:
+            return False
+        self.hover_point[2] = z
+        plan = self._solve(self.planner.approach, np.asarray(x, dtype=float), t,
+                           self.cfg.approach_s, self.planner.hover_state(self.hover_point,
+                                                                         psi=0.0))
+        if not plan.ok:  # stay where it is; the deck guard keeps it clear meanwhile
+            return False
+        self.phase = "approach"
+        self._adopt(plan, t)
+        self.t_touchdown_plan = plan.t_end + self.cfg.hover_s
+        self._emit(f"hover raised to {-z:.2f} m above the deck's mean: the measured pad "
+                   f"rose to {-feed.z_min:.2f} m")
+        return True
+
     def _begin_touchdown(self, t: float, x: np.ndarray) -> None:
         Ts = self.cfg.mpc.Ts
+        if self._raise_hover(t, x):
+            return
         t_m = self.choose_touchdown_time(t)
         if t_m is None:  # keep hovering; look again at the next control step
             if self.uncertain:
@@ -560,11 +592,16 @@ class LandingPilot(BasePilot):
 
     # -- the terminal phase: the predictor fed relative readings, the press ------------
     def _reference_at(self, t: float):
-        """The plan's reference, with the terminal press (`_press`) added."""
+        """The plan's reference, with the terminal press (`_press`) added, held back by the
+        deck guard (`DeckGuard`) where it would close on the deck too fast."""
         pos, vel, acc = self.ref_fn(t)
         press = self._press(t)
         if press is not None:
             pos, vel = pos + press[0], vel + press[1]
+        if self.guard is not None and self.phase in ("approach", "hover", "touchdown") \
+                and self.deck.ready:
+            pos, vel, acc = self.guard.apply(t, pos, vel, acc, self.deck.state,
+                                             landing=self.phase == "touchdown")
         return pos, vel, acc
 
     def _feed_relative(self, obs: Observation) -> None:
@@ -641,6 +678,73 @@ class LandingPilot(BasePilot):
 
     def reference(self) -> Reference | None:
         return None if self.phase == "settle" else self._track.reference()
+
+
+class DeckGuard:
+    """A limit on how fast the reference closes on the deck, applied to the plan's reference
+    every control tick (beyond the thesis, whose pilot knows the deck it lands on).
+
+    The deck is the newest prediction's nowcast (`deck_at(t)`: the predictor fed the ship link
+    and, with realistic sensing, the helicopter's own altimeter and tag readings), its plane at
+    the reference's horizontal position; the gap is the skid bottom's height above it
+    (`skid_offset` below the CG). The reference's vertical closing speed on that deck point is
+    held to at most sqrt(speed^2 + 2 decel gap) while landing (a constant-deceleration
+    flare ending at `speed`), and, outside the touchdown phase, to sqrt(2 clear_decel
+    (gap - clearance)), the law that brakes the gap to `clearance` (below it the same law
+    with the sign turned: the reference climbs away from a rising deck).
+    Where the plan is slower, the plan is flown unchanged; the guarded reference rejoins it
+    from above. Vertical only: the attitude and the horizontal reference are the plan's."""
+
+    def __init__(self, decel: float, speed: float, clearance: float, skid_offset: float,
+                 clear_decel: float = 1.0):
+        self.decel = decel
+        self.clear_decel = clear_decel
+        self.speed = speed
+        self.clearance = clearance
+        self.skid_offset = skid_offset
+        self._t: float | None = None
+        self._z = 0.0
+        self._out: tuple | None = None
+        self.active = False  # the reference of the last tick was held back
+
+    def reset(self) -> None:
+        self._t, self._out, self.active = None, None, False
+
+    def closing_limit(self, gap: float, landing: bool) -> float:
+        """Largest closing speed (m/s, + towards the deck) allowed at `gap` (m)."""
+        if landing:
+            return math.sqrt(self.speed**2 + 2.0 * self.decel * max(gap, 0.0))
+        e = gap - self.clearance
+        return math.copysign(math.sqrt(2.0 * self.clear_decel * abs(e)), e)
+
+    def apply(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, deck_at,
+              landing: bool):
+        """(pos, vel, acc) of the reference at t, guarded; `deck_at(t)` the deck's DeckState
+        now."""
+        if self._t is not None and t == self._t and self._out is not None:
+            return self._out
+        z_prev = pos[2] if self._t is None else self._z
+        dt = 0.0 if self._t is None else max(0.0, t - self._t)
+        ds = deck_at(t)
+        n = ds.normal_up
+        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
+        # the deck plane below the reference (NED z down; n points up, n_z < 0)
+        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
+        deck_z = ds.position[2] + r[2]
+        deck_vz = float(ds.velocity[2] + np.cross(ds.omega_world, r)[2])
+        gap = deck_z - z_prev - self.skid_offset
+        c_max = self.closing_limit(gap, landing)
+        z_allowed = z_prev + dt * (deck_vz + c_max)
+        self.active = bool(pos[2] > z_allowed)
+        if self.active:
+            pos, vel, acc = pos.copy(), vel.copy(), acc.copy()
+            pos[2] = z_allowed
+            vel[2] = min(vel[2], deck_vz + c_max)
+            brake = self.decel if landing else self.clear_decel
+            acc[2] = float(ds.acceleration[2]) - (brake if c_max > 0.0 else 0.0)
+        self._t, self._z = t, float(pos[2])
+        self._out = (pos, vel, acc)
+        return self._out
 
 
 def settle_collective(cfg: LandingConfig, T_touchdown: float, since: float) -> float:
