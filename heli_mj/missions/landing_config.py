@@ -123,6 +123,8 @@ class DeckPredictionConfig:
                              "heave error makes the contact early rather than late, m", lo=0.0,
                              hi=0.2)
     press_s: float = setting(0.5, "... over this long, s", lo=0.0, hi=5.0, open_lo=True)
+    press_rate: float = setting(0.1, "... and after t_m, until weight on skids, deeper at this "
+                                "rate, m/s", lo=0.0, hi=2.0)
     # the deck guard (beyond the thesis; `heli_mj.missions.landing_pilot.DeckGuard`): the
     # reference never closes on the deck as the newest prediction has it now (the nowcast, fed
     # the helicopter's own altimeter and tag readings) faster than a braking law allows, so a

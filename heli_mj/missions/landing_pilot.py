@@ -626,8 +626,9 @@ class LandingPilot(BasePilot):
         along the deck normal, smoothly (a cubic ramp), to `press_m` below the plan at t_m:
         with the prediction's heave a few millimetres off, the skids then meet the deck a
         little before t_m, while the attitude still follows the plan to the deck's, rather
-        than after t_m, when the deck's rotation has moved on. (position, velocity) offsets,
-        or None."""
+        than after t_m, when the deck's rotation has moved on. After t_m, until the skids
+        report weight, the press deepens at `press_rate`. (position, velocity) offsets, or
+        None."""
         pc = self.pcfg
         if (not self.uncertain or pc.press_m <= 0.0 or self.phase != "touchdown"
                 or self.t_m is None or self.plan is None or self.plan.deck is None):
@@ -638,7 +639,10 @@ class LandingPilot(BasePilot):
         # N_pf (sec. 6.2.2): eq. 6.13's terminal point and the plan before it, pressed along it
         n = planned_deck_state(self.plan.deck, min(t, self.t_m)).normal_up
         if s >= 1.0:
-            return -pc.press_m * n, np.zeros(3)
+            # after t_m, still without weight on skids, the press deepens at press_rate: a deck
+            # lower than predicted is met (not grazed) instead of hovered over
+            late = max(0.0, t - self.t_m)
+            return -(pc.press_m + pc.press_rate * late) * n, -pc.press_rate * n
         f, df = s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / pc.press_s
         return -pc.press_m * f * n, -pc.press_m * df * n
 
