@@ -135,3 +135,31 @@ def test_hover_raised_when_the_measured_pad_rises():
     assert p.phase == "approach" and p.plan is not None and p.plan.ok
     assert p.plan.x[-1, 2] == pytest.approx(p.hover_point[2], abs=0.02)
     assert any("hover raised" in e for e in p._report.events)
+
+
+def test_landing_engages_only_when_the_deck_approaches_faster_than_planned():
+    def plan(t):
+        return np.array([0.0, 0.0, -2.0 + 1.0 * t]), np.array([0.0, 0.0, 1.0]), np.zeros(3)
+
+    def deck(t):
+        return _deck(0.0, t=t)
+
+    # the deck where the plan expected it: the plan is flown as it is, however fast
+    g = DeckGuard(decel=0.35, speed=0.2, clearance=0.6, skid_offset=SKID)
+    out = [g.apply(t, *plan(t), deck, True, planned_at=deck) for t in np.arange(0, 1.5, 0.004)]
+    assert g.engaged is False and g.t_engaged is None
+    np.testing.assert_allclose([o[0][2] for o in out], [plan(t)[0][2]
+                                                        for t in np.arange(0, 1.5, 0.004)])
+    # the deck 10 cm higher than planned: engaged at once, the flare holds the reference back
+    g = DeckGuard(decel=0.35, speed=0.2, clearance=0.6, skid_offset=SKID)
+    lower = lambda t: _deck(0.1, t=t)  # noqa: E731
+    for t in np.arange(0, 1.5, 0.004):
+        pos = g.apply(t, *plan(t), deck, True, planned_at=lower)[0]
+    assert g.engaged is True and g.t_engaged == 0.0
+    assert pos[2] < plan(1.5 - 0.004)[0][2] - 0.05
+    # rising 0.2 m/s faster than planned: engaged too; a new attempt starts disengaged
+    g = DeckGuard(decel=0.35, speed=0.2, clearance=0.6, skid_offset=SKID)
+    g.apply(0.0, *plan(0.0), lambda t: _deck(0.0, -0.2, t), True, planned_at=deck)
+    assert g.engaged is True
+    g.reset()
+    assert g.engaged is False

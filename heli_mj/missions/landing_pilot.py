@@ -30,7 +30,7 @@ from heli_mj.model.state import ATTITUDE, POS, VEL
 from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.sim.observation import Observation
-from heli_mj.world.deck import DeckMotion
+from heli_mj.world.deck import DeckMotion, DeckState
 
 _TAIL_S = 6.5  # s of deck samples after t_m a plan's reference asks for (its 5 s tail + lead)
 # the hover is raised when the measured pad rises this much above the highest it was set on (m)
@@ -514,6 +514,8 @@ class LandingPilot(BasePilot):
         if self._committed is not None:
             self.committed.append(self._committed)
         self.t_m = self._t_m0 = plan.t_end
+        if self.guard is not None:
+            self.guard.reset()
         self._hover_since = None
         self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
         self._emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
@@ -600,8 +602,12 @@ class LandingPilot(BasePilot):
             pos, vel = pos + press[0], vel + press[1]
         if self.guard is not None and self.phase in ("approach", "hover", "touchdown") \
                 and self.deck.ready:
-            pos, vel, acc = self.guard.apply(t, pos, vel, acc, self.deck.state,
-                                             landing=self.phase == "touchdown")
+            landing = self.phase == "touchdown"
+            planned = (self.plan.deck if landing and self.plan is not None
+                       and self.plan.deck is not None else None)
+            pos, vel, acc = self.guard.apply(
+                t, pos, vel, acc, self.deck.state, landing,
+                None if planned is None else (lambda tt: planned_deck_state(planned, tt)))
         return pos, vel, acc
 
     def _feed_relative(self, obs: Observation) -> None:
@@ -691,28 +697,36 @@ class DeckGuard:
     The deck is the newest prediction's nowcast (`deck_at(t)`: the predictor fed the ship link
     and, with realistic sensing, the helicopter's own altimeter and tag readings), its plane at
     the reference's horizontal position; the gap is the skid bottom's height above it
-    (`skid_offset` below the CG). The reference's vertical closing speed on that deck point is
-    held to at most sqrt(speed^2 + 2 decel gap) while landing (a constant-deceleration
-    flare ending at `speed`), and, outside the touchdown phase, to sqrt(2 clear_decel
-    (gap - clearance)), the law that brakes the gap to `clearance` (below it the same law
-    with the sign turned: the reference climbs away from a rising deck).
-    Where the plan is slower, the plan is flown unchanged; the guarded reference rejoins it
-    from above. Vertical only: the attitude and the horizontal reference are the plan's."""
+    (`skid_offset` below the CG). Landing, once the deck is higher than the plan's own deck
+    (`planned_at(t)`, the prediction the plan was made on) by more than `tol_z`, or rises
+    faster than it by more than `tol_v` (the deck approaches faster than planned; from then
+    on for the attempt), the reference's vertical closing speed on that deck point is held to
+    at most sqrt(speed^2 + 2 decel gap), a constant-deceleration flare ending at `speed`.
+    Outside the touchdown phase it is always held to sqrt(2 clear_decel (gap - clearance)),
+    the law that brakes the gap to `clearance` (below it the same law with the sign turned:
+    the reference climbs away from a rising deck). Where the plan is slower, the plan is flown
+    unchanged; the guarded reference rejoins it from above. Vertical only: the attitude and
+    the horizontal reference are the plan's."""
 
     def __init__(self, decel: float, speed: float, clearance: float, skid_offset: float,
-                 clear_decel: float = 1.0):
+                 clear_decel: float = 1.0, tol_z: float = 0.03, tol_v: float = 0.1):
         self.decel = decel
         self.clear_decel = clear_decel
         self.speed = speed
         self.clearance = clearance
         self.skid_offset = skid_offset
+        self.tol_z = tol_z
+        self.tol_v = tol_v
         self._t: float | None = None
         self._z = 0.0
         self._out: tuple | None = None
+        self.engaged = False  # landing: the deck approached faster than planned
+        self.t_engaged: float | None = None
         self.active = False  # the reference of the last tick was held back
 
     def reset(self) -> None:
-        self._t, self._out, self.active = None, None, False
+        """A new touchdown attempt: disengaged (the reference's continuity is kept)."""
+        self.engaged, self.t_engaged = False, None
 
     def closing_limit(self, gap: float, landing: bool) -> float:
         """Largest closing speed (m/s, + towards the deck) allowed at `gap` (m)."""
@@ -721,25 +735,43 @@ class DeckGuard:
         e = gap - self.clearance
         return math.copysign(math.sqrt(2.0 * self.clear_decel * abs(e)), e)
 
+    @staticmethod
+    def _below(ds: DeckState, pos: np.ndarray) -> tuple[float, float]:
+        """NED height and vertical velocity of the deck plane's point below `pos`."""
+        n = ds.normal_up
+        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
+        # on the plane (NED z down; n points up, n_z < 0)
+        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
+        return (float(ds.position[2] + r[2]),
+                float(ds.velocity[2] + np.cross(ds.omega_world, r)[2]))
+
     def apply(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, deck_at,
-              landing: bool):
+              landing: bool, planned_at=None):
         """(pos, vel, acc) of the reference at t, guarded; `deck_at(t)` the deck's DeckState
-        now."""
+        now, `planned_at(t)` that of the deck the plan was made on (landing; None: engaged
+        at once)."""
         if self._t is not None and t == self._t and self._out is not None:
             return self._out
         z_prev = pos[2] if self._t is None else self._z
         dt = 0.0 if self._t is None else max(0.0, t - self._t)
         ds = deck_at(t)
-        n = ds.normal_up
-        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
-        # the deck plane below the reference (NED z down; n points up, n_z < 0)
-        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
-        deck_z = ds.position[2] + r[2]
-        deck_vz = float(ds.velocity[2] + np.cross(ds.omega_world, r)[2])
-        gap = deck_z - z_prev - self.skid_offset
-        c_max = self.closing_limit(gap, landing)
-        z_allowed = z_prev + dt * (deck_vz + c_max)
-        self.active = bool(pos[2] > z_allowed)
+        deck_z, deck_vz = self._below(ds, pos)
+        if landing and not self.engaged:
+            if planned_at is None:
+                self.engaged = True
+            else:
+                plan_z, plan_vz = self._below(planned_at(t), pos)
+                # NED: a higher deck is a smaller z, a faster rising one a smaller vz
+                self.engaged = bool(deck_z < plan_z - self.tol_z
+                                    or deck_vz < plan_vz - self.tol_v)
+            if self.engaged:
+                self.t_engaged = t
+        self.active = False
+        if self.engaged or not landing:
+            gap = deck_z - z_prev - self.skid_offset
+            c_max = self.closing_limit(gap, landing)
+            z_allowed = z_prev + dt * (deck_vz + c_max)
+            self.active = bool(pos[2] > z_allowed)
         if self.active:
             pos, vel, acc = pos.copy(), vel.copy(), acc.copy()
             pos[2] = z_allowed

@@ -40,6 +40,7 @@ from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
 from heli_mj.model.actuators import ActuatorsConfig
+from heli_mj.sensing.skids import SkidsConfig
 from heli_mj.sim.gear_config import GearConfig
 from heli_mj.world.air_config import AirConfig
 
@@ -65,6 +66,12 @@ REALISTIC_PREDICTION = DeckPredictionConfig(predictor=REALISTIC_PREDICTOR, decis
 # realistic_air replans from its own reference: through the lagging rotor the loop closed
 # through the planner on the measured state is unstable (README, "Air and actuators in the loop")
 REALISTIC_AIR_LANDING = {"replan_from": "reference"}
+# the realistic presets' weight-on-skids switches: the pilot's touchdown (its cut and
+# hold-down) on the first reading above the threshold. A skid grazing the deck touches it in
+# single physics steps (measured: a 10-18 N contact in one step of three for 80 ms), which a
+# switch debounced over two samples never reports: the pilot flew on, and the skid left the
+# deck again (a bounce) before it settled.
+REALISTIC_SKIDS = SkidsConfig(debounce_s=0.0)
 DEFAULT_PRESET = "thesis"  # the Python API's: LandingConfig() is the thesis's landing
 # the command line's (`land`, `campaign`, `config`) when no --preset and no file's preset: the
 # pilot on its sensors and the predicted deck, as a real landing system would fly
@@ -85,8 +92,9 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     mode = overrides.pop("sensing_mode", None)
     vision = overrides.pop("vision", None)
     predictor = overrides.pop("predictor", None)
-    sensing = overrides.pop("sensing", None) or SensingConfig(
-        mode="perfect" if name == "thesis" else "realistic")
+    sensing = overrides.pop("sensing", None) or (
+        SensingConfig(mode="perfect") if name == "thesis"
+        else SensingConfig(mode="realistic", skids=REALISTIC_SKIDS))
     if mode is not None:
         sensing = dataclasses.replace(sensing, mode=mode)
     if vision is not None:
