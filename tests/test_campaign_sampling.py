@@ -85,18 +85,21 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # at 1 kHz must not be resumed at 250 Hz; and with LandingConfig.prediction, the deck
     # predictor settings: the rows of a default campaign fly as before, but a folder written
     # before does not record its deck predictor; and with the terminal phase's settings,
-    # DeckPredictionConfig.press_m / press_s / relative: realistic rows fly differently)
-    assert CampaignConfig().hash() == "025200b123f4e77c"
-    assert CampaignConfig(seed=1).hash() == "2819215439f14e9c"
+    # DeckPredictionConfig.press_m / press_s / relative: realistic rows fly differently; and
+    # with the deck guard, DeckPredictionConfig.guard_* / press_rate and the realistic
+    # preset's weight-on-skids switches without debounce: realistic rows fly differently, the
+    # thesis's rows as before but under a config that records the new settings)
+    assert CampaignConfig().hash() == "0baca1fcbab784f6"
+    assert CampaignConfig(seed=1).hash() == "824a8e533302cd8a"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "56a5691726f6305e"
+    assert fast.hash() == "43345be3f7dd2634"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, its
     # deck prediction settings since the deck predictors fly, and the RMS deck limits'
     # settings since those: the default campaign's decks, starts and gusts are unchanged)
-    assert digests == {0: "5bb4bad9a5b6e6ee", 1: "938ad65e19986b49", 2: "c95c5b01f94f056f",
-                       3: "12887e3212eea0b9", 17: "38879354c36c8c87"}
+    assert digests == {0: "d18a153f8609195e", 1: "f5b77545fa698198", 2: "d32f0f894cb6460c",
+                       3: "c30019c63b07458c", 17: "0b19a35fc5b14693"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),

@@ -170,8 +170,10 @@ def test_press_sinks_the_reference_smoothly_below_the_deck_under_uncertainty():
     np.testing.assert_allclose(v_end, 0.0, atol=1e-12)
     np.testing.assert_allclose(mid, -0.01 * planned_deck_state(SinusoidDeck(), 9.75).normal_up)
     assert float(v_mid @ -n) == pytest.approx(0.02 * 1.5 / 0.5, rel=0.05)  # peak of the ramp
-    after, _ = p._press(10.3)
-    np.testing.assert_allclose(after, end)
+    # after t_m, still without weight on skids, deeper at press_rate
+    after, v_after = p._press(10.3)
+    np.testing.assert_allclose(after, -(0.02 + 0.3 * p.pcfg.press_rate) * n, atol=1e-12)
+    np.testing.assert_allclose(v_after, -p.pcfg.press_rate * n, atol=1e-12)
     # the oracle's (nominal) landing has none: the thesis's reference
     q = _pilot("oracle")
     q.phase, q.t_m, q.plan = "touchdown", 10.0, _Plan()
