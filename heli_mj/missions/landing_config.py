@@ -135,6 +135,10 @@ class DeckPredictionConfig:
                                  "gap) (0: no guard)", lo=0.0, hi=20.0)
     guard_speed: float = setting(0.2, "... closing speed allowed at contact, m/s", lo=0.0,
                                  hi=5.0, open_lo=True)
+    guard_sigma: float = setting(0.05, "... landing, the guard flares from the start of the "
+                                 "descent when the deck's heave at t_m is predicted with a "
+                                 "sigma above this (else once the deck approaches faster "
+                                 "than planned), m", lo=0.0, hi=10.0)
     guard_clearance: float = setting(0.6, "... outside the touchdown phase (approach, hover, "
                                      "go-around), the skids kept this far above the deck, m",
                                      lo=0.0, hi=20.0)

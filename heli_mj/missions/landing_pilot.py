@@ -516,6 +516,10 @@ class LandingPilot(BasePilot):
         self.t_m = self._t_m0 = plan.t_end
         if self.guard is not None:
             self.guard.reset()
+            # a deck predicted with a heave sigma beyond guard_sigma at t_m: guarded from the
+            # start of the descent (it may be anywhere within a few sigma of the prediction)
+            if float(self.deck.sigma(self.t_m)[2]) > self.pcfg.guard_sigma:
+                self.guard.engage(t)
         self._hover_since = None
         self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
         self._emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
@@ -697,11 +701,13 @@ class DeckGuard:
     The deck is the newest prediction's nowcast (`deck_at(t)`: the predictor fed the ship link
     and, with realistic sensing, the helicopter's own altimeter and tag readings), its plane at
     the reference's horizontal position; the gap is the skid bottom's height above it
-    (`skid_offset` below the CG). Landing, once the deck is higher than the plan's own deck
-    (`planned_at(t)`, the prediction the plan was made on) by more than `tol_z`, or rises
-    faster than it by more than `tol_v` (the deck approaches faster than planned; from then
-    on for the attempt), the reference's vertical closing speed on that deck point is held to
-    at most sqrt(speed^2 + 2 decel gap), a constant-deceleration flare ending at `speed`.
+    (`skid_offset` below the CG). Landing, once engaged (`engage`: the pilot engages it for
+    the whole descent when the deck's heave at t_m is predicted with a large sigma) or once
+    the deck is higher than the plan's own deck (`planned_at(t)`, the prediction the plan was
+    made on) by more than `tol_z`, or rises faster than it by more than `tol_v` (the deck
+    approaches faster than planned; from then on for the attempt), the reference's vertical
+    closing speed on that deck point is held to at most sqrt(speed^2 + 2 decel gap), a
+    constant-deceleration flare ending at `speed`.
     Outside the touchdown phase it is always held to sqrt(2 clear_decel (gap - clearance)),
     the law that brakes the gap to `clearance` (below it the same law with the sign turned:
     the reference climbs away from a rising deck). Where the plan is slower, the plan is flown
@@ -727,6 +733,11 @@ class DeckGuard:
     def reset(self) -> None:
         """A new touchdown attempt: disengaged (the reference's continuity is kept)."""
         self.engaged, self.t_engaged = False, None
+
+    def engage(self, t: float) -> None:
+        """Flare from now on in this attempt, whatever the plan's deck."""
+        if not self.engaged:
+            self.engaged, self.t_engaged = True, t
 
     def closing_limit(self, gap: float, landing: bool) -> float:
         """Largest closing speed (m/s, + towards the deck) allowed at `gap` (m)."""
