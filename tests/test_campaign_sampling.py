@@ -89,17 +89,17 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # with the deck guard, DeckPredictionConfig.guard_* / press_rate and the realistic
     # preset's weight-on-skids switches without debounce: realistic rows fly differently, the
     # thesis's rows as before but under a config that records the new settings)
-    assert CampaignConfig().hash() == "0baca1fcbab784f6"
-    assert CampaignConfig(seed=1).hash() == "824a8e533302cd8a"
+    assert CampaignConfig().hash() == "7f3e62b5e146e9c6"
+    assert CampaignConfig(seed=1).hash() == "8002272b6fae5206"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "43345be3f7dd2634"
+    assert fast.hash() == "9c209def0383b08a"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, its
     # deck prediction settings since the deck predictors fly, and the RMS deck limits'
     # settings since those: the default campaign's decks, starts and gusts are unchanged)
-    assert digests == {0: "d18a153f8609195e", 1: "f5b77545fa698198", 2: "d32f0f894cb6460c",
-                       3: "c30019c63b07458c", 17: "0b19a35fc5b14693"}
+    assert digests == {0: "550f9e4d8b36eb63", 1: "3517c5706452a520", 2: "3fcbfe918c45df25",
+                       3: "3648006cd47b1520", 17: "f39db7cef9d52d74"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),

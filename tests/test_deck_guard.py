@@ -163,3 +163,6 @@ def test_landing_engages_only_when_the_deck_approaches_faster_than_planned():
     assert g.engaged is True
     g.reset()
     assert g.engaged is False
+    g.engage(3.0)  # the pilot's: a deck predicted with a large heave sigma at t_m
+    g.engage(4.0)
+    assert g.engaged is True and g.t_engaged == 3.0

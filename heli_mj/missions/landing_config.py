@@ -133,7 +133,7 @@ class DeckPredictionConfig:
     guard_decel: float = setting(0.35, "uncertain decision: the deck guard's braking, m/s^2: "
                                  "closing speed at most sqrt(guard_speed^2 + 2 guard_decel "
                                  "gap) (0: no guard)", lo=0.0, hi=20.0)
-    guard_speed: float = setting(0.2, "... closing speed allowed at contact, m/s", lo=0.0,
+    guard_speed: float = setting(0.1, "... closing speed allowed at contact, m/s", lo=0.0,
                                  hi=5.0, open_lo=True)
     guard_sigma: float = setting(0.05, "... landing, the guard flares from the start of the "
                                  "descent when the deck's heave at t_m is predicted with a "
