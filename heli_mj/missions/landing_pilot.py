@@ -9,7 +9,11 @@ known deck motion. Under a measured predictor the landing moment is chosen under
 go-around (climb back to the hover point, wait for the next quiescent period, try again) when
 the prediction turns out wrong. With realistic sensing a measured predictor is also fed the pad
 heights of the pilot's own altimeter and tag readings (`heli_mj.estimation.deck.relative`), and
-the uncertain landing ends with a small press below the predicted deck (`_press`)."""
+the uncertain landing ends with a small press below the predicted deck (`_press`). Under the
+uncertain decision the reference is also held back by a deck guard (`DeckGuard`: a flare onto
+the deck as the newest prediction has it now, a clearance above it outside the touchdown
+phase), and the hover is raised when the measured pad rises above the highest position it
+was set on (`_raise_hover`)."""
 
 from __future__ import annotations
 

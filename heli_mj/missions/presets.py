@@ -10,8 +10,9 @@
   limits whatever the predictor: RMS over the measured motion on a ship's deck); receding
   replanning, up to 240 s of hovering for the deck to come within its limits and 300 s of run
   for the attempts, negative thrust holding it on the deck after touchdown (`hold_down`,
-  `HOLD_DOWN` 30 N); the compliant gear
-  (spring-damper skids, `GearConfig`). (The EKF's own deck reference is still the deck motion.)
+  `HOLD_DOWN` 30 N), weight-on-skids switches that report the first reading above their
+  threshold (`REALISTIC_SKIDS`); the compliant gear (spring-damper skids, `GearConfig`).
+  (The EKF's own deck reference is still the deck motion.)
 - "realistic_air": "realistic" in the air and through the actuators of `REALISTIC_AIR` and
   `REALISTIC_ACTUATORS`: moderate turbulence, 10 m/s wind over deck with the hangar's airwake,
   ground effect, the rotor in moving air, servos with rate limits and saturation, the 0.12 s
