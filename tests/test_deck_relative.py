@@ -167,7 +167,8 @@ def test_press_sinks_the_reference_smoothly_below_the_deck_under_uncertainty():
     mid, v_mid = p._press(9.75)
     end, v_end = p._press(10.0)
     np.testing.assert_allclose(end, -0.02 * n, atol=1e-12)
-    np.testing.assert_allclose(v_end, 0.0, atol=1e-12)
+    # from t_m on the press deepens at press_rate (below)
+    np.testing.assert_allclose(v_end, -p.pcfg.press_rate * n, atol=1e-12)
     np.testing.assert_allclose(mid, -0.01 * planned_deck_state(SinusoidDeck(), 9.75).normal_up)
     assert float(v_mid @ -n) == pytest.approx(0.02 * 1.5 / 0.5, rel=0.05)  # peak of the ramp
     # after t_m, still without weight on skids, deeper at press_rate
