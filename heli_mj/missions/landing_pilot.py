@@ -9,7 +9,11 @@ known deck motion. Under a measured predictor the landing moment is chosen under
 go-around (climb back to the hover point, wait for the next quiescent period, try again) when
 the prediction turns out wrong. With realistic sensing a measured predictor is also fed the pad
 heights of the pilot's own altimeter and tag readings (`heli_mj.estimation.deck.relative`), and
-the uncertain landing ends with a small press below the predicted deck (`_press`)."""
+the uncertain landing ends with a small press below the predicted deck (`_press`). Under the
+uncertain decision the reference is also held back by a deck guard (`DeckGuard`: a flare onto
+the deck as the newest prediction has it now, a clearance above it outside the touchdown
+phase), and the hover is raised when the measured pad rises above the highest position it
+was set on (`_raise_hover`)."""
 
 from __future__ import annotations
 
@@ -30,9 +34,11 @@ from heli_mj.model.state import ATTITUDE, POS, VEL
 from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.sim.observation import Observation
-from heli_mj.world.deck import DeckMotion
+from heli_mj.world.deck import DeckMotion, DeckState
 
 _TAIL_S = 6.5  # s of deck samples after t_m a plan's reference asks for (its 5 s tail + lead)
+# the hover is raised when the measured pad rises this much above the highest it was set on (m)
+_RAISE_STEP = 0.1
 
 
 class LandingPilot(BasePilot):
@@ -94,6 +100,10 @@ class LandingPilot(BasePilot):
             sensing.camera if sensing.vision != "off" else None)
             if self.pcfg.relative_on and sensing.realistic and not self.deck.is_oracle
             else None)
+        # the deck guard (`DeckGuard`) under the uncertain decision
+        self.guard = (DeckGuard(self.pcfg.guard_decel, self.pcfg.guard_speed,
+                                self.pcfg.guard_clearance, cfg.mpc.skid_offset)
+                      if self.uncertain and self.pcfg.guard_decel > 0.0 else None)
         self._report = PilotReport()
         self._u_at_touchdown = None
         self.stop_at = np.inf
@@ -450,8 +460,34 @@ class LandingPilot(BasePilot):
         """Uncertain timing: no time left in the run for a touchdown at t_m and its watch."""
         return self.uncertain and t_m + 3.5 > self.cfg.max_time
 
+    def _raise_hover(self, t: float, x: np.ndarray) -> bool:
+        """Under uncertainty, hovering: once the measured pad has risen more than
+        `_RAISE_STEP` above the highest position the hover was set on, move the hover up to
+        `hover_clearance` above the new highest and fly there (an approach plan; the wait for
+        a landing moment goes on). True if the hover was raised."""
+        feed = self.deck.feed
+        if not self.uncertain or feed is None or not math.isfinite(feed.z_min):
+            return False
+        z = feed.z_min - self.pcfg.hover_clearance
+        if z >= self.hover_point[2] - _RAISE_STEP:
+            return False
+        self.hover_point[2] = z
+        plan = self._solve(self.planner.approach, np.asarray(x, dtype=float), t,
+                           self.cfg.approach_s, self.planner.hover_state(self.hover_point,
+                                                                         psi=0.0))
+        if not plan.ok:  # stay where it is; the deck guard keeps it clear meanwhile
+            return False
+        self.phase = "approach"
+        self._adopt(plan, t)
+        self.t_touchdown_plan = plan.t_end + self.cfg.hover_s
+        self._emit(f"hover raised to {-z:.2f} m above the deck's mean: the measured pad "
+                   f"rose to {-feed.z_min:.2f} m")
+        return True
+
     def _begin_touchdown(self, t: float, x: np.ndarray) -> None:
         Ts = self.cfg.mpc.Ts
+        if self._raise_hover(t, x):
+            return
         t_m = self.choose_touchdown_time(t)
         if t_m is None:  # keep hovering; look again at the next control step
             if self.uncertain:
@@ -482,6 +518,12 @@ class LandingPilot(BasePilot):
         if self._committed is not None:
             self.committed.append(self._committed)
         self.t_m = self._t_m0 = plan.t_end
+        if self.guard is not None:
+            self.guard.reset()
+            # a deck predicted with a heave sigma beyond guard_sigma at t_m: guarded from the
+            # start of the descent (it may be anywhere within a few sigma of the prediction)
+            if float(self.deck.sigma(self.t_m)[2]) > self.pcfg.guard_sigma:
+                self.guard.engage(t)
         self._hover_since = None
         self._next_replan = plan.t0 + 1.0 / self.cfg.replan_hz
         self._emit(f"touchdown plan: t_m = {self.t_m:.2f} s")
@@ -560,11 +602,20 @@ class LandingPilot(BasePilot):
 
     # -- the terminal phase: the predictor fed relative readings, the press ------------
     def _reference_at(self, t: float):
-        """The plan's reference, with the terminal press (`_press`) added."""
+        """The plan's reference, with the terminal press (`_press`) added, held back by the
+        deck guard (`DeckGuard`) where it would close on the deck too fast."""
         pos, vel, acc = self.ref_fn(t)
         press = self._press(t)
         if press is not None:
             pos, vel = pos + press[0], vel + press[1]
+        if self.guard is not None and self.phase in ("approach", "hover", "touchdown") \
+                and self.deck.ready:
+            landing = self.phase == "touchdown"
+            planned = (self.plan.deck if landing and self.plan is not None
+                       and self.plan.deck is not None else None)
+            pos, vel, acc = self.guard.apply(
+                t, pos, vel, acc, self.deck.state, landing,
+                None if planned is None else (lambda tt: planned_deck_state(planned, tt)))
         return pos, vel, acc
 
     def _feed_relative(self, obs: Observation) -> None:
@@ -589,8 +640,9 @@ class LandingPilot(BasePilot):
         along the deck normal, smoothly (a cubic ramp), to `press_m` below the plan at t_m:
         with the prediction's heave a few millimetres off, the skids then meet the deck a
         little before t_m, while the attitude still follows the plan to the deck's, rather
-        than after t_m, when the deck's rotation has moved on. (position, velocity) offsets,
-        or None."""
+        than after t_m, when the deck's rotation has moved on. After t_m, until the skids
+        report weight, the press deepens at `press_rate`. (position, velocity) offsets, or
+        None."""
         pc = self.pcfg
         if (not self.uncertain or pc.press_m <= 0.0 or self.phase != "touchdown"
                 or self.t_m is None or self.plan is None or self.plan.deck is None):
@@ -601,7 +653,10 @@ class LandingPilot(BasePilot):
         # N_pf (sec. 6.2.2): eq. 6.13's terminal point and the plan before it, pressed along it
         n = planned_deck_state(self.plan.deck, min(t, self.t_m)).normal_up
         if s >= 1.0:
-            return -pc.press_m * n, np.zeros(3)
+            # after t_m, still without weight on skids, the press deepens at press_rate: a deck
+            # lower than predicted is met (not grazed) instead of hovered over
+            late = max(0.0, t - self.t_m)
+            return -(pc.press_m + pc.press_rate * late) * n, -pc.press_rate * n
         f, df = s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / pc.press_s
         return -pc.press_m * f * n, -pc.press_m * df * n
 
@@ -656,6 +711,106 @@ class LandingPilot(BasePilot):
 
     def reference(self) -> Reference | None:
         return None if self.phase == "settle" else self._track.reference()
+
+
+class DeckGuard:
+    """A limit on how fast the reference closes on the deck, applied to the plan's reference
+    every control tick (beyond the thesis, whose pilot knows the deck it lands on).
+
+    The deck is the newest prediction's nowcast (`deck_at(t)`: the predictor fed the ship link
+    and, with realistic sensing, the helicopter's own altimeter and tag readings), its plane at
+    the reference's horizontal position; the gap is the skid bottom's height above it
+    (`skid_offset` below the CG). Landing, once engaged (`engage`: the pilot engages it for
+    the whole descent when the deck's heave at t_m is predicted with a large sigma) or once
+    the deck is higher than the plan's own deck (`planned_at(t)`, the prediction the plan was
+    made on) by more than `tol_z`, or rises faster than it by more than `tol_v` (the deck
+    approaches faster than planned; from then on for the attempt), the reference's vertical
+    closing speed on that deck point is held to at most sqrt(speed^2 + 2 decel gap), a
+    constant-deceleration flare ending at `speed`.
+    Outside the touchdown phase it is always held to sqrt(2 clear_decel (gap - clearance)),
+    the law that brakes the gap to `clearance` (below it the same law with the sign turned:
+    the reference climbs away from a rising deck). Where the plan is slower, the plan is flown
+    unchanged; the guarded reference rejoins it from above. Vertical only: the attitude and
+    the horizontal reference are the plan's."""
+
+    def __init__(self, decel: float, speed: float, clearance: float, skid_offset: float,
+                 clear_decel: float = 1.0, tol_z: float = 0.03, tol_v: float = 0.1):
+        self.decel = decel
+        self.clear_decel = clear_decel
+        self.speed = speed
+        self.clearance = clearance
+        self.skid_offset = skid_offset
+        self.tol_z = tol_z
+        self.tol_v = tol_v
+        self._t: float | None = None
+        self._z = 0.0
+        self._out: tuple | None = None
+        self.engaged = False  # landing: the deck approached faster than planned
+        self.t_engaged: float | None = None
+        self.active = False  # the reference of the last tick was held back
+
+    def reset(self) -> None:
+        """A new touchdown attempt: disengaged (the reference's continuity is kept)."""
+        self.engaged, self.t_engaged = False, None
+
+    def engage(self, t: float) -> None:
+        """Flare from now on in this attempt, whatever the plan's deck."""
+        if not self.engaged:
+            self.engaged, self.t_engaged = True, t
+
+    def closing_limit(self, gap: float, landing: bool) -> float:
+        """Largest closing speed (m/s, + towards the deck) allowed at `gap` (m)."""
+        if landing:
+            return math.sqrt(self.speed**2 + 2.0 * self.decel * max(gap, 0.0))
+        e = gap - self.clearance
+        return math.copysign(math.sqrt(2.0 * self.clear_decel * abs(e)), e)
+
+    @staticmethod
+    def _below(ds: DeckState, pos: np.ndarray) -> tuple[float, float]:
+        """NED height and vertical velocity of the deck plane's point below `pos`."""
+        n = ds.normal_up
+        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
+        # on the plane (NED z down; n points up, n_z < 0)
+        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
+        return (float(ds.position[2] + r[2]),
+                float(ds.velocity[2] + np.cross(ds.omega_world, r)[2]))
+
+    def apply(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, deck_at,
+              landing: bool, planned_at=None):
+        """(pos, vel, acc) of the reference at t, guarded; `deck_at(t)` the deck's DeckState
+        now, `planned_at(t)` that of the deck the plan was made on (landing; None: engaged
+        at once)."""
+        if self._t is not None and t == self._t and self._out is not None:
+            return self._out
+        z_prev = pos[2] if self._t is None else self._z
+        dt = 0.0 if self._t is None else max(0.0, t - self._t)
+        ds = deck_at(t)
+        deck_z, deck_vz = self._below(ds, pos)
+        if landing and not self.engaged:
+            if planned_at is None:
+                self.engaged = True
+            else:
+                plan_z, plan_vz = self._below(planned_at(t), pos)
+                # NED: a higher deck is a smaller z, a faster rising one a smaller vz
+                self.engaged = bool(deck_z < plan_z - self.tol_z
+                                    or deck_vz < plan_vz - self.tol_v)
+            if self.engaged:
+                self.t_engaged = t
+        self.active = False
+        if self.engaged or not landing:
+            gap = deck_z - z_prev - self.skid_offset
+            c_max = self.closing_limit(gap, landing)
+            z_allowed = z_prev + dt * (deck_vz + c_max)
+            self.active = bool(pos[2] > z_allowed)
+        if self.active:
+            pos, vel, acc = pos.copy(), vel.copy(), acc.copy()
+            pos[2] = z_allowed
+            vel[2] = min(vel[2], deck_vz + c_max)
+            brake = self.decel if landing else self.clear_decel
+            acc[2] = float(ds.acceleration[2]) - (brake if c_max > 0.0 else 0.0)
+        self._t, self._z = t, float(pos[2])
+        self._out = (pos, vel, acc)
+        return self._out
 
 
 def settle_collective(cfg: LandingConfig, T_touchdown: float, since: float) -> float:

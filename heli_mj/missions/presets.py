@@ -10,9 +10,10 @@
   limits whatever the predictor: RMS over the measured motion on a ship's deck); receding
   replanning, up to 240 s of hovering for the deck to come within its limits and 300 s of run
   for the attempts, negative thrust holding it on the deck after touchdown (`hold_down`,
-  `HOLD_DOWN` 30 N); the compliant gear
-  (spring-damper skids, `GearConfig`). (The EKF's own deck reference is the ship data link's
-  messages, `heli_mj.estimation.ship_reference`, not the deck motion.)
+  `HOLD_DOWN` 30 N), weight-on-skids switches that report the first reading above their
+  threshold (`REALISTIC_SKIDS`); the compliant gear (spring-damper skids, `GearConfig`).
+  (The EKF's own deck reference is the ship data link's messages,
+  `heli_mj.estimation.ship_reference`, not the deck motion.)
 - "realistic_air": "realistic" in the air and through the actuators of `REALISTIC_AIR` and
   `REALISTIC_ACTUATORS`: moderate turbulence, 10 m/s wind over deck with the hangar's airwake,
   ground effect, the rotor in moving air, servos with rate limits and saturation, the 0.12 s
@@ -43,6 +44,7 @@ from heli_mj.errors import ConfigError
 from heli_mj.estimation.onboard import SensingConfig
 from heli_mj.missions.landing_config import DeckPredictionConfig, LandingConfig
 from heli_mj.model.actuators import ActuatorsConfig
+from heli_mj.sensing.skids import SkidsConfig
 from heli_mj.sim.gear_config import GearConfig
 from heli_mj.world.air_config import AirConfig
 
@@ -68,6 +70,12 @@ REALISTIC_PREDICTION = DeckPredictionConfig(predictor=REALISTIC_PREDICTOR, decis
 # realistic_air replans from its own reference: through the lagging rotor the loop closed
 # through the planner on the measured state is unstable (README, "Air and actuators in the loop")
 REALISTIC_AIR_LANDING = {"replan_from": "reference"}
+# the realistic presets' weight-on-skids switches: the pilot's touchdown (its cut and
+# hold-down) on the first reading above the threshold. A skid grazing the deck touches it in
+# single physics steps (measured: a 10-18 N contact in one step of three for 80 ms), which a
+# switch debounced over two samples never reports: the pilot flew on, and the skid left the
+# deck again (a bounce) before it settled.
+REALISTIC_SKIDS = SkidsConfig(debounce_s=0.0)
 DEFAULT_PRESET = "thesis"  # the Python API's: LandingConfig() is the thesis's landing
 # the command line's (`land`, `campaign`, `config`) when no --preset and no file's preset: the
 # pilot on its sensors and the predicted deck, as a real landing system would fly
@@ -97,8 +105,9 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     mode = overrides.pop("sensing_mode", None)
     vision = overrides.pop("vision", None)
     predictor = overrides.pop("predictor", None)
-    sensing = overrides.pop("sensing", None) or SensingConfig(
-        mode="perfect" if name == "thesis" else "realistic")
+    sensing = overrides.pop("sensing", None) or (
+        SensingConfig(mode="perfect") if name == "thesis"
+        else SensingConfig(mode="realistic", skids=REALISTIC_SKIDS))
     if mode is not None:
         sensing = dataclasses.replace(sensing, mode=mode)
     if vision is not None:
