@@ -148,14 +148,14 @@ def _fresh_pilot_and_onboard(sim, pilot0, cfg, onboard_deck=None):
     new ship data link sampling the flown deck (the ship's side, seeded as in the run); the
     onboard sensing is handed `onboard_deck` (default the flown deck) as the deck."""
     deck = sim.deck
-    x0 = sim.perception.x0  # the known start the planner begins from
+    x0 = sim.perception.x0  # the start state the onboard filter draws its estimate about
     dt = sim.scene.timestep * cfg.control_every
     feed = make_deck_feed(cfg, deck)
     feed.warm_up(0.0)
     pilot = LandingPilot(pilot0.params, cfg, deck, dt, predicted=feed.deck())
     ob = Onboard(cfg.sensing, sim.scene, deck if onboard_deck is None else onboard_deck, x0,
                  0.0, seed=cfg.seed, listeners=[pilot])
-    pilot.start(x0)
+    pilot.start(ob.x_init.copy())  # the planner begins from the filter's initial estimate
     return pilot, ob, feed
 
 
