@@ -220,17 +220,18 @@ def test_the_ambient_turbulence_takes_w20_from_the_wind_over_deck():
     assert light.turbulence.w20 == pytest.approx(5.0)
 
 
-def test_terminal_attitude_lands_realistic_air_row_0_5_without_the_relative_rotation():
-    """Issue 14: at dt_pf = 0.5 s the realistic_air helicopter reached the deck (level at t_m,
-    pitching at 28 deg/s) rotating against it; its skid closed at 0.54 m/s (unsafe) while its
-    centre of gravity closed at 0.22 m/s. With the plan's attitude followed over the last
-    0.5 s the skid closes about as fast as the centre of gravity, and the landing is safe."""
+def test_terminal_attitude_lands_realistic_air_row_1_5_without_the_relative_rotation():
+    """Issue 14: without the terminal attitude phase the realistic_air helicopter reaches the
+    deck rotating against it: at dt_pf = 1.5 s its skid closes at 0.56 m/s (unsafe) while its
+    centre of gravity closes at 0.18 m/s (measured with the EKF on the ship link; before it,
+    the same showed at dt_pf = 0.5). With the plan's attitude followed over the last 0.5 s the
+    skid closes about as fast as the centre of gravity, and the landing is safe."""
     from heli_mj.control.cascade import REALISTIC_CASCADE
     from heli_mj.missions.landing import land
     from heli_mj.missions.presets import preset
 
-    on = land(preset("realistic_air", dt_pf=0.5))
-    off = land(preset("realistic_air", dt_pf=0.5, cascade=REALISTIC_CASCADE))
+    on = land(preset("realistic_air", dt_pf=1.5))
+    off = land(preset("realistic_air", dt_pf=1.5, cascade=REALISTIC_CASCADE))
     assert off["v_norm"] > 0.47 and not off["safe"]
     assert off["v_norm"] - off["v_norm_cg"] > 0.2  # the rotation's share
     assert on["safe"] and on["v_norm"] < 0.3 and on["bounces"] == 0
