@@ -327,6 +327,19 @@ def _spline_and_std_reference(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate
 
 
 @njit(cache=True)
+def _last_at_or_before(xp, x, hi):
+    """The largest i <= hi with xp[i] <= x (0 if there is none), by bisection."""
+    lo = 0
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@njit(cache=True)
 def _interp_at(x, xp, fp, j):
     """np.interp(x, xp, fp[:, j]) for one x, bit for bit (numpy's search, its formula and its
     branches: ends held, a grid point's value exact, the other side tried on a NaN)."""
@@ -335,13 +348,7 @@ def _interp_at(x, xp, fp, j):
         return fp[n - 1, j]
     if x < xp[0]:
         return fp[0, j]
-    lo, hi = 0, n - 1  # the largest i with xp[i] <= x
-    while lo < hi:
-        mid = (lo + hi + 1) // 2
-        if xp[mid] <= x:
-            lo = mid
-        else:
-            hi = mid - 1
+    lo = _last_at_or_before(xp, x, n - 1)
     if lo == n - 1 or xp[lo] == x:
         return fp[lo, j]
     slope = (fp[lo + 1, j] - fp[lo, j]) / (xp[lo + 1] - xp[lo])
@@ -368,14 +375,7 @@ def _spline_and_std(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate):
     half = steps - 0.5
     for a in range(nt):
         x = t[a]
-        lo, hi = 0, ng - 2  # interval: the largest i <= ng - 2 with grid[i] <= x (or 0)
-        while lo < hi:
-            mid = (lo + hi + 1) // 2
-            if grid[mid] <= x:
-                lo = mid
-            else:
-                hi = mid - 1
-        i = lo
+        i = _last_at_or_before(grid, x, ng - 2)  # its interval (0 before the first)
         h = grid[i + 1] - grid[i]
         s = x - grid[i]
         s2 = s * s
