@@ -114,12 +114,40 @@ def test_realistic_landing_is_safe_and_accurate(realistic_run):
 
 
 @pytest.mark.xfail(strict=True, reason="goal not met: the helicopter's velocity relative to "
-                   "the pad is known to 0.13 m/s rms over the last 2 s, not 0.05: the deck's "
-                   "velocity comes from the ship data link (0.1 m/s a message, 5-6 cm/s per "
-                   "axis after the reference's fit) and the tag, the one fine relative "
-                   "sensor, is out of view then (see README)")
+                   "the pad is known to 0.058 m/s rms over the last 2 s, not 0.05: the deck's "
+                   "velocity is the ar predictor's nowcast (0.018-0.032 m/s per axis), the "
+                   "helicopter's the filter's (0.002-0.017); with the harmonic predictor on "
+                   "this sum-of-sinusoids deck it is 0.019 (see README)")
 def test_relative_velocity_goal(realistic_run):
     assert realistic_run[0]["estimation"]["rel_vel_rms_m_s"] <= 0.05
+
+
+def test_the_observed_deck_rates_are_the_predictors_nowcast(realistic_run):
+    """The observation's deck: the pose of the filter's reference (the ship link's fit with the
+    filter's pad error), the velocity the pilot's deck predictor's at the tick, handed over as
+    `deck_prediction`. Over the last 2 s before touchdown the helicopter's velocity relative
+    to the pad is then known at least twice as well as with the reference's own velocity (its
+    0.4 s fit of the link; measured 0.058 against 0.128 m/s rms)."""
+    r, pilot, sim, _ = realistic_run
+    ob = sim.perception
+    assert ob.predicted.predictor is pilot.deck.predictor and not ob.predicted.is_oracle
+    t_td = r["t_touchdown"]
+    ref = ShipReference(ob.ship_link.config)
+    est = {t: e for t, e, _ in ob.history}
+    truth = {t: x for t, _, x in ob.history}
+    rel = dict(ob.rel_errors)
+    new, old = [], []
+    for t, _, ship in ob.fed:
+        for m in ship:
+            ref.add(m)
+        if not t_td - 2.0 <= t <= t_td:
+            continue
+        v_rel_true = truth[t][VEL] - sim.deck.state(t).velocity
+        old.append(v_rel_true - (est[t].x[VEL] - ref.state(t).velocity))
+        new.append(rel[t][3:6])
+    rms_new, rms_old = (math.sqrt(np.mean(np.sum(np.square(a), axis=1))) for a in (new, old))
+    assert len(new) > 100 and rms_new < 0.5 * rms_old, (rms_new, rms_old)
+    assert math.isclose(rms_new, r["estimation"]["rel_vel_rms_m_s"], rel_tol=0.05)
 
 
 def test_ekf_consistent_over_the_landing(realistic_run):
@@ -154,7 +182,7 @@ def _fresh_pilot_and_onboard(sim, pilot0, cfg, onboard_deck=None):
     feed.warm_up(0.0)
     pilot = LandingPilot(pilot0.params, cfg, deck, dt, predicted=feed.deck())
     ob = Onboard(cfg.sensing, sim.scene, deck if onboard_deck is None else onboard_deck, x0,
-                 0.0, seed=cfg.seed, listeners=[pilot])
+                 0.0, seed=cfg.seed, listeners=[pilot], predicted=feed.deck())
     pilot.start(ob.x_init.copy())  # the planner begins from the filter's initial estimate
     return pilot, ob, feed
 

@@ -130,11 +130,14 @@ class Onboard:
     link already made (anything with `poll(t)` and the link's `config`, e.g. the deck feed's
     `DeckFeed.tap(t0 - REFERENCE_LEAD_S)`: one link for the pilot and its predictor). `deck`
     (the truth) feeds only the ship's own link when one is made here; the pilot's filter reads
-    the link's messages (`reference`)."""
+    the link's messages (`reference`). `predicted`: the deck predictor the pilot flies on
+    (`heli_mj.estimation.deck.PredictedDeck`), handed on as the observation's
+    `deck_prediction`; a measured one (not the oracle) also gives the observation's deck its
+    rates and accelerations (`observe`)."""
 
     def __init__(self, cfg: SensingConfig, scene, deck, x0: np.ndarray, t0: float = 0.0,
                  seed: int = 0, listeners=(), keep: bool = False,
-                 ship_link: ShipLinkConfig | None = SHIP_LINK):
+                 ship_link: ShipLinkConfig | None = SHIP_LINK, predicted=None):
         from heli_mj.sim import frames  # MuJoCo's site frame -> FRD (the one boundary)
 
         self._to_frd = frames.body_to_frd
@@ -165,6 +168,11 @@ class Onboard:
                           if isinstance(ship_link, ShipLinkConfig) else ship_link)
         self.t0 = float(t0)
         self.latest_ship = None
+        # the deck predictor the pilot flies on (a `PredictedDeck`, or None): the
+        # observation's `deck_prediction`, and, a measured one (not the oracle), the source of
+        # the observation's deck rates (see `observe`)
+        self.predicted = predicted
+        self._nowcast = predicted is not None and not getattr(predicted, "is_oracle", False)
         # the deck as the helicopter knows it: the link's messages, fitted
         self.reference = ShipReference(getattr(self.ship_link, "config", None))
         # taps(t, measurements, ship messages, observation, x_true) after each tick's
@@ -314,8 +322,10 @@ class Onboard:
     def observe(self, t: float, ms: list[Measurement], deck=None, ship=()) -> Observation:
         """The observation from the measurements `ms` and ship-link messages `ship` that
         arrived by t: the messages into the deck reference, the filter's step (`fuse`), then
-        the latest reading of every sensor and the reference's deck at t (`deck`, the truth,
-        is not read: kept for the callers' signature). No truth enters here."""
+        the latest reading of every sensor and the deck at t: the reference's pose with the
+        filter's estimate of its pad error, and, with a measured deck predictor, the
+        predictor's rates and accelerations at t (`deck`, the truth, is not read: kept for the
+        callers' signature). No truth enters here."""
         for msg in ship:
             self.reference.add(msg)
             self.latest_ship = msg
@@ -326,6 +336,17 @@ class Onboard:
             deck = ref.state(t)
             if est.deck_error is not None and est.deck_error.any():
                 deck = dataclasses.replace(deck, position=deck.position + est.deck_error)
+            pred = self.predicted
+            if self._nowcast and pred.ready:
+                # the pose as the filter has it (RTK, altimeter and tag measure it relative to
+                # the helicopter), the rates and accelerations from the deck predictor's
+                # nowcast: its motion model over tens of seconds of the link gives the pad's
+                # velocity 2-3x better than the reference's 0.4 s fit (measured on the default
+                # landing's last 2 s: 0.018-0.032 m/s per axis against 0.061-0.080)
+                now = pred.state(t)
+                deck = DeckState(t=t, position=deck.position, euler=deck.euler,
+                                 velocity=now.velocity, euler_rate=now.euler_rate,
+                                 acceleration=now.acceleration, euler_acc=now.euler_acc)
         elif self.latest_ship is not None:  # fewer messages than a fit: the newest as it is
             msg = self.latest_ship
             z = np.zeros(3)
@@ -344,7 +365,7 @@ class Onboard:
         sk = latest.get("skids")
         obs = object.__new__(_EstimatedObservation)  # its P computed when first read
         obs.__dict__.update(
-            t=t, x=x, deck=deck, deck_prediction=None, height_above_deck=h,
+            t=t, x=x, deck=deck, deck_prediction=self.predicted, height_above_deck=h,
             weight_on_skids=bool(sk is not None and sk.value.any()),
             tag=latest.get("vision"), ship=self.latest_ship, sensing="realistic",
             readings=MappingProxyType(dict(latest)), _estimate=est)

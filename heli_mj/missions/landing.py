@@ -149,7 +149,8 @@ def build_landing(
     # one ship data link: the observation's ship readings are the messages the predictor gets
     onboard = (Onboard(sensing, scene, deck, x0, float(scene.data.time), seed=cfg.seed,
                        listeners=told, keep=keep_history,
-                       ship_link=feed.tap(float(scene.data.time) - REFERENCE_LEAD_S))
+                       ship_link=feed.tap(float(scene.data.time) - REFERENCE_LEAD_S),
+                       predicted=feed.deck())
                if sensing.realistic else None)
     judge = TouchdownJudge(scene, cfg.judge, listeners=[] if onboard else told)
     watch = _WaveOffWatch(pilot) if isinstance(pilot, LandingPilot) else None

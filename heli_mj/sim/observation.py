@@ -36,9 +36,12 @@ class Observation:
        the estimate (realistic) or the exact state (perfect).
     P: the 12 x 12 covariance of x, or None (perfect sensing: x is exact).
     deck: the deck's state at t as the pilot is given it (`DeckState`: pad position, attitude,
-       their rates and accelerations).
-    deck_prediction: something with `state(t)` (and a per-dof `sigma(t)`) for future t, when a
-       deck predictor runs; None otherwise.
+       their rates and accelerations): the truth (perfect); realistic, the pose of the ship
+       link's fit corrected by the filter's pad error, and the rates and accelerations the
+       deck predictor's nowcast at t (the reference's own without a measured predictor).
+    deck_prediction: the deck predictor the landing pilot flies on (a
+       `heli_mj.estimation.deck.PredictedDeck`: `state(t)`, `predict(times)`, a per-dof
+       `sigma(t)`) for future t, in a realistic landing; None otherwise.
     height_above_deck: the lowest skid point's height above the deck plane along its normal
        (m): the exact clearance (perfect), or the laser altimeter's latest range turned into
        the same clearance with the estimated attitude and the given deck (realistic; NaN before
