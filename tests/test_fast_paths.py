@@ -1,7 +1,8 @@
 """The realistic landing's fast paths against the reference forms they replace, bit for bit:
 the planner's one-step QP structure (`constraints.equality_matrix`, `cost_hessian`) against
 scipy's stack of the family builders; the ar deck predictor's compiled spline and sigma
-interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp."""
+interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp; its
+prediction cache against the uncached prediction."""
 
 from __future__ import annotations
 
@@ -119,3 +120,47 @@ def test_imu_reading_message_is_the_per_axis_form():
                "gyro": {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])},
                "accel": {"x": float(v[3]), "y": float(v[4]), "z": float(v[5])}}
         assert dumps(reading_message(m)) == dumps(ref)
+
+
+_PRED_FIELDS = ("position", "euler", "velocity", "euler_rate", "acceleration", "euler_acc",
+                "position_std", "euler_std", "velocity_std", "euler_rate_std")
+
+
+def test_ar_predict_cache_is_the_uncached_prediction_bit_for_bit():
+    """`ARPredictor.predict` keeps its nowcast and forecast grid until the next measurement
+    (`update` or `update_relative`). A predictor asked at every tick, between messages and
+    relative readings, predicts exactly what one asked only then (its cache cold) predicts,
+    and a measurement between two identical queries changes the answer."""
+    deck = sea_state(4, seed=3)
+    link = ShipLinkConfig()
+    msgs = ShipLink(deck, link).poll(60.0)
+    warm, cold = make_predictor("ar", link=link), make_predictor("ar", link=link)
+    for p in (warm, cold):
+        p.update_many([m for m in msgs if m.t_arrival <= 40.0])
+    late = [m for m in msgs if m.t_arrival > 40.0]
+    checked = changed = 0
+    for i, m in enumerate(late):
+        for p in (warm, cold):
+            p.update(m)
+            if i % 7 == 3:  # now and then a pad height from the helicopter's own sensors
+                p.update_relative(m.t_valid, 2, float(m.position[2]) + 0.01, 1e-4, 0.0)
+        t = m.t_arrival
+        before = warm.predict(np.array([t + 0.004]))
+        for k in range(1, 10):  # the ticks until the next message, and a planner's forecast
+            warm.predict(np.array([t + 0.004 * k]))
+        warm.predict(np.arange(t, t + 13.0, 0.1))
+        if i % 5 == 0:
+            q = np.array([t + 0.004, t + 2.0, t + 9.5])
+            f = warm.predict(q)
+            cold._cache.clear()
+            r = cold.predict(q)
+            for name in _PRED_FIELDS:
+                np.testing.assert_array_equal(getattr(f, name), getattr(r, name), err_msg=name)
+            checked += 1
+        changed += int(not np.array_equal(before.position, warm.predict(
+            np.array([t + 0.004])).position))
+    assert checked > 50 and changed == 0  # no measurement between: the same answer
+    s0 = warm.predict(np.array([late[-1].t_arrival + 0.004]))
+    warm.update_relative(late[-1].t_valid, 2, float(late[-1].position[2]) + 0.05, 1e-6, 0.0)
+    s1 = warm.predict(np.array([late[-1].t_arrival + 0.004]))
+    assert s1.position[0, 2] != s0.position[0, 2]

@@ -93,11 +93,20 @@ class ARPredictor(BinnedPredictor):
         # measurements from other sources (`update_relative`), by bin index k: (2, 6) sums of
         # w y and of w (w = 1 / variance), fused in the filter with the bin's link messages
         self._rel: dict[int, np.ndarray] = {}
+        # what `predict` builds from the filter alone (the nowcast, the forecast grid, the
+        # spline's knots), kept until the next measurement: a loop asks for the deck at every
+        # control tick (250 Hz), the link brings a message 25 times a second
+        self._version = 0
+        self._cache: dict = {}
 
     # -- DeckPredictor -----------------------------------------------------------
     @property
     def ready(self) -> bool:
         return self.a is not None
+
+    def update(self, msg) -> None:
+        self._version += 1
+        super().update(msg)
 
     def _on_bins_closed(self, closed: int) -> None:
         if self.bins.t_valid - self._fit_t >= self.config.refit_s and self._fit():
@@ -128,6 +137,7 @@ class ARPredictor(BinnedPredictor):
         w = 1.0 / var
         acc[0, dof] += w * (value + rate * ((k + 0.5) * dt - t_valid))
         acc[1, dof] += w
+        self._version += 1
         return True
 
     def _rel_update(self, x: np.ndarray, P: np.ndarray, k: int
@@ -146,12 +156,36 @@ class ARPredictor(BinnedPredictor):
             raise NotReadyError(f"ar predictor not ready: it needs {self.config.warmup_s:g} s "
                                 f"of measurements")
         t = as_times(times)
-        cfg = self.config
-        dt = cfg.dt_s
-        p = self.a.shape[1]
-        x, P, t_state = self._nowcast()
+        dt = self.config.dt_s
+        cache = self._cache
+        if cache.get("version") != self._version:
+            cache.clear()
+            cache["version"] = self._version
+            cache["nowcast"] = self._nowcast()
+        x0, P0, t_state = cache["nowcast"]
         n_steps = int(math.ceil(max(float(t.max()) - t_state, 0.0) / dt)) + 2
-        x0, P0 = x, P
+        base = cache.get(n_steps)
+        if base is None:
+            base = cache[n_steps] = self._forecast_base(x0, P0, t_state, n_steps)
+        grid, vals, slopes, steps, sd_pose, sd_rate = base
+        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
+        pose, rate, acc, pose_std, rate_std = _spline_and_std(
+            grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
+        early = t < grid[0]
+        if np.any(early):  # before the spline's data: the window's bins, linearly
+            tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
+            for j in range(6):
+                pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
+        return DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
+
+    def _forecast_base(self, x0: np.ndarray, P0: np.ndarray, t_state: float, n_steps: int):
+        """The forecast `n_steps` grid steps on from the nowcast (x0, P0 at t_state): the
+        spline's knots (the filtered past and the forecasts), their slopes, and the standard
+        deviations of the pose and of the rate against the horizon in steps."""
+        assert self.mu is not None
+        dt = self.config.dt_s
+        p = self.a.shape[1]
+        x, P = x0, P0
         mean = np.empty((n_steps, 6))
         var = np.empty((n_steps, 6))
         dvar = np.empty((n_steps, 6))  # variance of (z_{k+1} - z_k)
@@ -166,21 +200,13 @@ class ARPredictor(BinnedPredictor):
         t_hist = t_state - dt * np.arange(n_hist)[::-1]
         grid = np.concatenate([t_hist, t_state + dt * np.arange(1, n_steps + 1)])
         vals = np.vstack([x0[:, :n_hist][:, ::-1].T, mean]) + self.mu
-        # standard deviations, interpolated linearly in the horizon
+        # standard deviations, interpolated linearly in the horizon (by `predict`)
         steps = np.arange(0, n_steps + 1, dtype=float)
-        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
         v0 = P0[:, 0, 0]
         d0 = (P0[:, 0, 0] + P0[:, 1, 1] - 2.0 * P0[:, 0, 1]) if p > 1 else v0
         sd_pose = np.sqrt(np.vstack([v0, var]))
         sd_rate = np.sqrt(np.vstack([d0, dvar])) / dt
-        pose, rate, acc, pose_std, rate_std = _spline_and_std(
-            grid, vals, _slopes(vals, dt), t, hz, steps, sd_pose, sd_rate)
-        early = t < grid[0]
-        if np.any(early):  # before the spline's data: the window's bins, linearly
-            tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
-            for j in range(6):
-                pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
-        return DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
+        return grid, vals, _slopes(vals, dt), steps, sd_pose, sd_rate
 
     # -- the filter ----------------------------------------------------------------
     def _propagate(self, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -88,8 +88,7 @@ class DeckPrediction:
         return DeckState(
             t=float(self.times[i]), position=self.position[i].copy(), euler=self.euler[i].copy(),
             velocity=self.velocity[i].copy(), euler_rate=self.euler_rate[i].copy(),
-            acceleration=np.nan_to_num(self.acceleration[i]),
-            euler_acc=np.nan_to_num(self.euler_acc[i]))
+            acceleration=_zero_nan(self.acceleration[i]), euler_acc=_zero_nan(self.euler_acc[i]))
 
     def states(self) -> list[DeckState]:
         return [self.state(i) for i in range(len(self))]
@@ -104,6 +103,12 @@ class DeckPrediction:
                    acceleration=acc[:, 0:3], euler_acc=acc[:, 3:6],
                    position_std=pose_std[:, 0:3], euler_std=pose_std[:, 3:6],
                    velocity_std=rate_std[:, 0:3], euler_rate_std=rate_std[:, 3:6])
+
+
+def _zero_nan(a: np.ndarray) -> np.ndarray:
+    """A copy of a with NaN as 0 (`np.nan_to_num`, whose per-call cost dominates a 3-vector,
+    only when a has something to convert)."""
+    return a.copy() if np.isfinite(a).all() else np.nan_to_num(a)
 
 
 class NotReadyError(HeliMjError):
