@@ -267,19 +267,45 @@ def bench_levers(rounds: int = 5) -> dict:
     return out
 
 
-def _timed(cls, name: str, bucket: dict, key: str):
-    """Wrap cls.name so that its wall time adds up in bucket[key]; returns the undo."""
-    orig = getattr(cls, name)
+class _Sections:
+    """Exclusive wall times of wrapped methods: a section's time less the time of the
+    sections it called (`exclusive[key]`), so every second counts once; `top_level` is the
+    time of the sections not called from another; `open[key]` counts the calls of key in
+    progress."""
 
-    def wrapper(*a, **kw):
-        t0 = time.perf_counter()
-        try:
-            return orig(*a, **kw)
-        finally:
-            bucket[key] += time.perf_counter() - t0
+    def __init__(self):
+        from collections import defaultdict
 
-    setattr(cls, name, wrapper)
-    return lambda: setattr(cls, name, orig)
+        self.exclusive: defaultdict[str, float] = defaultdict(float)
+        self.open: defaultdict[str, int] = defaultdict(int)
+        self.top_level = 0.0
+        self._nested: list[float] = []  # per open section: the time of the ones it called
+
+    def wrap(self, cls, name: str, key: str, when=None):
+        """Wrap cls.name into section key (only while `when()` is true, if given); returns
+        the undo."""
+        orig = getattr(cls, name)
+        sec = self
+
+        def wrapper(*a, **kw):
+            if when is not None and not when():
+                return orig(*a, **kw)
+            t0 = time.perf_counter()
+            sec._nested.append(0.0)
+            sec.open[key] += 1
+            try:
+                return orig(*a, **kw)
+            finally:
+                el = time.perf_counter() - t0
+                sec.open[key] -= 1
+                sec.exclusive[key] += el - sec._nested.pop()
+                if sec._nested:
+                    sec._nested[-1] += el
+                else:
+                    sec.top_level += el
+
+        setattr(cls, name, wrapper)
+        return lambda: setattr(cls, name, orig)
 
 
 def bench_profile() -> dict:
@@ -296,7 +322,9 @@ def bench_profile() -> dict:
 def _profile(land_cfg, prefix: str) -> dict:
     """Where a landing's wall time goes, in % (the landing `land_cfg` with the sinks of
     `heli-mj land --no-video`: in-memory trace and MCAP log). Measured by timing the loop's
-    parts in place (no profiler overhead), each second counted once:
+    parts in place (no profiler overhead), each second counted once (`_Sections`: a part's
+    time less that of the timed parts it called, e.g. a deck prediction inside the deck
+    guard's reference is deck_prediction's, not control's):
       physics = the tick's C stepping;
       control = the cascade's tick (`TrajectoryPilot.command`), the rotor and deck
         prescription and the state conversion;
@@ -310,8 +338,9 @@ def _profile(land_cfg, prefix: str) -> dict:
       judge = the touchdown judge; sensing = the onboard sensors (`Onboard`'s per-step
         sensors and its perception less the filter's step and the MCAP log's tap);
       estimation = the EKF's steps; sinks = building records, the sinks' step/finish/close
-        and the MCAP log's sensing tap; setup = the scene, controllers and first plan before
-        the loop; other = the rest of the loop.
+        and the MCAP log's sensing tap; setup = outside every timed part (the scene,
+        controllers and pilot before the loop; the first plan's solve is the planner's);
+      other = the loop's own code between its timed parts.
     `{prefix}_cpu_s` is the process CPU time of the same landing (the machine is shared)."""
     import tempfile
     from pathlib import Path
@@ -328,80 +357,42 @@ def _profile(land_cfg, prefix: str) -> dict:
     from heli_mj.sim import loop, scene, touchdown
 
     fly(land_cfg)  # warm caches
-    keys = ("physics", "command", "planner", "planner_in_run", "prescribe", "judge", "sinks",
-            "sinks_outer", "records", "run", "perceive", "onboard_block", "ekf", "taps",
-            "cascade", "predict", "feed_relative", "deck_feed", "reference")
-    b = {k: 0.0 for k in keys}
-    inner = ("planner", "cascade", "predict", "feed_relative", "reference")
-    depth = {"planner": 0, "feed_relative": 0}
-    orig_command = landing_pilot.LandingPilot.command
-
-    def command(self, *a, **kw):  # the pilot's tick, less what is counted apart inside it
-        before, t0 = {k: b[k] for k in inner}, time.perf_counter()
-        try:
-            return orig_command(self, *a, **kw)
-        finally:
-            qp = b["planner"] - before["planner"]
-            b["planner_in_run"] += qp
-            b["command"] += (time.perf_counter() - t0
-                             - sum(b[k] - before[k] for k in inner))
-
-    def outside(cls, name: str, key: str, guard: str | None = None):
-        """Wrap cls.name into b[key], not counted while a `depth` section is open (a
-        prediction inside a planner solve is the planner's); `guard` opens one."""
-        orig = getattr(cls, name)
-
-        def wrapper(*a, **kw):
-            if guard is None and (depth["planner"] or depth["feed_relative"]):
-                return orig(*a, **kw)
-            if guard is not None:
-                depth[guard] += 1
-            t0 = time.perf_counter()
-            try:
-                return orig(*a, **kw)
-            finally:
-                if guard is not None:
-                    depth[guard] -= 1
-                if guard is not None or not (depth["planner"] or depth["feed_relative"]):
-                    b[key] += time.perf_counter() - t0
-
-        setattr(cls, name, wrapper)
-        return lambda: setattr(cls, name, orig)
-
-    landing_pilot.LandingPilot.command = command
+    sec = _Sections()
+    # a prediction inside a planner solve is the planner's, inside the relative feed the
+    # feed's: predictions are timed apart only outside those two
+    apart = lambda: not (sec.open["planner"] or sec.open["feed_relative"])  # noqa: E731
     undo = [
-        lambda: setattr(landing_pilot.LandingPilot, "command", orig_command),
-        outside(landing_pilot.LandingPilot, "_solve", "planner", guard="planner"),
-        outside(landing_pilot.LandingPilot, "_feed_relative", "feed_relative",
-                guard="feed_relative"),
-        _timed(free_flight.TrajectoryPilot, "command", b, "cascade"),
-        _timed(plan_mod.Plan, "reference", b, "reference"),
-        _timed(deck_feed.DeckFeed, "observe_block", b, "deck_feed"),
-        _timed(loop.Simulation, "_advance", b, "physics"),
-        _timed(loop.Simulation, "run", b, "run"),
-        _timed(loop.Simulation, "_record", b, "records"),
-        _timed(scene.Scene, "prescribe_deck", b, "prescribe"),
-        _timed(scene.Scene, "apply_rotor", b, "prescribe"),
-        _timed(scene.Scene, "heli_state", b, "prescribe"),
-        _timed(loop.Simulation, "_tick_in", b, "prescribe"),  # the compiled forms
-        _timed(loop.Simulation, "_tick_out", b, "prescribe"),
-        _timed(touchdown.TouchdownJudge, "observe_block", b, "judge"),
-        _timed(touchdown.TouchdownJudge, "needs_steps", b, "judge"),
-        _timed(onboard.Onboard, "perceive", b, "perceive"),
-        _timed(onboard.Onboard, "observe_block", b, "onboard_block"),
-        _timed(ekf.Ekf, "step", b, "ekf"),
-        _timed(SensingTopics, "on_tick", b, "taps"),  # the MCAP log's tap in perceive
+        sec.wrap(landing_pilot.LandingPilot, "command", "command"),
+        sec.wrap(landing_pilot.LandingPilot, "_solve", "planner"),
+        sec.wrap(landing_pilot.LandingPilot, "_feed_relative", "feed_relative"),
+        sec.wrap(free_flight.TrajectoryPilot, "command", "cascade"),
+        sec.wrap(plan_mod.Plan, "reference", "reference"),
+        sec.wrap(deck_feed.DeckFeed, "observe_block", "deck_feed"),
+        sec.wrap(loop.Simulation, "_advance", "physics"),
+        sec.wrap(loop.Simulation, "run", "run"),
+        sec.wrap(loop.Simulation, "_record", "records"),
+        sec.wrap(scene.Scene, "prescribe_deck", "prescribe"),
+        sec.wrap(scene.Scene, "apply_rotor", "prescribe"),
+        sec.wrap(scene.Scene, "heli_state", "prescribe"),
+        sec.wrap(loop.Simulation, "_tick_in", "prescribe"),  # the compiled forms
+        sec.wrap(loop.Simulation, "_tick_out", "prescribe"),
+        sec.wrap(touchdown.TouchdownJudge, "observe_block", "judge"),
+        sec.wrap(touchdown.TouchdownJudge, "needs_steps", "judge"),
+        sec.wrap(onboard.Onboard, "perceive", "perceive"),
+        sec.wrap(onboard.Onboard, "observe_block", "onboard_block"),
+        sec.wrap(ekf.Ekf, "step", "ekf"),
+        sec.wrap(SensingTopics, "on_tick", "taps"),  # the MCAP log's tap in perceive
     ]
     # every predictor's predictions, and the frozen forecasts' states, outside the planner
     # and the relative feed (those count there)
     predictors = {c for c in _subclasses(deck_base.DeckPredictor) if "predict" in vars(c)}
     for cls in predictors:
-        undo.append(outside(cls, "predict", "predict"))
-    undo.append(outside(deck_feed.DeckForecast, "__init__", "predict"))
+        undo.append(sec.wrap(cls, "predict", "predict", when=apart))
+    undo.append(sec.wrap(deck_feed.DeckForecast, "__init__", "predict", when=apart))
     for cls in (TraceSink, McapSink):
-        undo.append(_timed(cls, "step", b, "sinks"))
+        undo.append(sec.wrap(cls, "step", "sinks"))
         for name in ("start", "finish", "close"):
-            undo.append(_timed(cls, name, b, "sinks_outer"))
+            undo.append(sec.wrap(cls, name, "sinks_outer"))
     try:
         with tempfile.TemporaryDirectory() as tmp:
             c0, t0 = time.process_time(), time.perf_counter()
@@ -410,6 +401,7 @@ def _profile(land_cfg, prefix: str) -> dict:
     finally:
         for u in reversed(undo):
             u()
+    b = sec.exclusive
     parts = {
         "physics": b["physics"],
         "control": b["cascade"] + b["prescribe"],
@@ -418,13 +410,13 @@ def _profile(land_cfg, prefix: str) -> dict:
         "planner": b["planner"],
         "reference": b["reference"],
         "judge": b["judge"],
-        "sensing": b["perceive"] - b["ekf"] - b["taps"] + b["onboard_block"],
+        "sensing": b["perceive"] + b["onboard_block"],
         "estimation": b["ekf"],
         "sinks": b["sinks"] + b["records"] + b["sinks_outer"] + b["taps"],
-        # before the loop: scene, controllers, the approach plan's solve (counted in planner)
-        "setup": wall - b["run"] - b["sinks_outer"] - (b["planner"] - b["planner_in_run"]),
+        # outside every timed section: the scene, controllers and pilot before the loop
+        "setup": wall - sec.top_level,
+        "other": b["run"],  # the loop's own code between its timed parts
     }
-    parts["other"] = wall - sum(parts.values())
     out = {f"{prefix}_wall_s": wall, f"{prefix}_cpu_s": cpu}
     out.update({f"{prefix}_{k}_pct": 100.0 * v / wall for k, v in parts.items()})
     return out
