@@ -77,6 +77,10 @@ class ShipReference:
         self._vel_var = np.asarray(self.link.velocity_std_mps, dtype=float) ** 2
         self._msgs: deque[ShipLinkMessage] = deque()
         self._times: deque[float] = deque()
+        # per message its (pose, rates) row (x, y, z, phi, theta, psi, their rates), and the
+        # kept messages as arrays, built once per message (a fit is asked at every tick)
+        self._rows: deque[np.ndarray] = deque()
+        self._block: tuple[np.ndarray, np.ndarray] | None = None
         self._cache: dict[float, tuple[DeckState, np.ndarray]] = {}
         self.n_messages = 0
 
@@ -93,11 +97,15 @@ class ShipReference:
         """One message as it arrives (in order of arrival, as the link delivers them)."""
         self._msgs.append(msg)
         self._times.append(float(msg.t_valid))
+        self._rows.append(np.concatenate([msg.position, msg.euler, msg.velocity,
+                                          msg.euler_rate]))
         self.n_messages += 1
         while self._times and self._times[0] < self._times[-1] - self.keep_s:
             self._times.popleft()
             self._msgs.popleft()
+            self._rows.popleft()
         self._cache.clear()
+        self._block = None
 
     def state(self, t: float) -> DeckState:
         """The fitted deck state at t (pose, rates and accelerations: the quadratic's)."""
@@ -138,16 +146,20 @@ class ShipReference:
         newest = self._times[-1]
         lo = min(t - 0.5 * W, newest - W)
         hi = max(t + 0.5 * W, lo + W)
-        msgs = [m for m, tk in zip(self._msgs, self._times, strict=True) if lo <= tk <= hi]
-        if len(msgs) < _NP:  # far from every message: the newest ones
-            msgs = list(self._msgs)[-_NP:]
-        tau = np.array([m.t_valid for m in msgs]) - t
-        pose = np.array([np.concatenate([m.position, m.euler]) for m in msgs])
+        if self._block is None:
+            self._block = (np.array(self._times), np.array(self._rows))
+        times, rows = self._block
+        idx = np.flatnonzero((times >= lo) & (times <= hi))
+        if len(idx) < _NP:  # far from every message: the newest ones
+            idx = np.arange(len(times))[-_NP:]
+        tau = times[idx] - t
+        sel = rows[idx]
+        pose = sel[:, 0:6]
         ref_psi = pose[-1, 5]
         pose[:, 5] = ref_psi + _wrap(pose[:, 5] - ref_psi)  # yaw continuous about the newest
-        rate = np.array([np.concatenate([m.velocity, m.euler_rate]) for m in msgs])
+        rate = sel[:, 6:12]
         # the Euler rates' noise: Psi (eq. 2.19) of the newest attitude times the body rates'
-        Psi = psi_matrix(msgs[-1].euler)
+        Psi = psi_matrix(rows[idx[-1], 3:6])
         w_rate = 1.0 / np.maximum(np.concatenate(
             [self._vel_var, (Psi * Psi) @ self._omega_var]), 1e-18)
         # design matrices of the quadratic c0 + c1 tau + c2 tau^2 and of its derivative
