@@ -374,3 +374,36 @@ def test_the_imu_feed_integrates_mujocos_own_motion():
     att_rms_mdeg = 1e3 * math.degrees(math.sqrt(float(np.mean(np.sum(e[:, 6:9] ** 2, axis=1)))))
     assert att_rms_mdeg < 1.0
     assert np.abs(e[:, 3:6]).max() < 2e-4  # m/s
+
+
+def test_the_observed_pad_is_the_inverse_variance_mean_of_filter_and_predictor():
+    """`Onboard._with_nowcast`: per axis, the pad position weighted by the variances of the
+    helicopter's position relative to each estimate (the filter's var(dp - dd_b), var(dp) +
+    the nowcast's sigma^2); the rates the nowcast's, the attitude the filter's."""
+    from heli_mj.estimation.deck import DeckPrediction
+    from heli_mj.estimation.ekf import DB, DP, NE, Estimate
+    from heli_mj.world.deck import DeckState
+
+    z = np.zeros(3)
+    ref = DeckState(t=1.0, position=np.array([1.0, 2.0, 3.0]), euler=np.array([0.1, 0.0, 0.2]),
+                    velocity=z, euler_rate=z, acceleration=z, euler_acc=z)
+    Pe = np.eye(NE) * 1e-4
+    Pe[DB, DB] = np.diag([1e-4, 1e-2, 1e-4])  # the pad error: as the position, worse, as
+    Pe[DP, DB] = Pe[DB, DP] = np.diag([0.0, 0.0, 1e-4])  # z: dp and dd_b fully correlated
+    est = Estimate(t=1.0, x=np.zeros(12), quaternion=np.array([1.0, 0, 0, 0]),
+                   gyro_bias=z, accel_bias=z, P_error=Pe)
+    one = lambda v: np.array([v], dtype=float)  # noqa: E731
+    pred = DeckPrediction(
+        times=one(1.0), t_valid=0.95, position=one([2.0, 3.0, 4.0]), euler=one([0.5, 0.5, 0.5]),
+        velocity=one([0.1, 0.2, 0.3]), euler_rate=one([0.01, 0.02, 0.03]),
+        acceleration=one([np.nan, 1.0, 2.0]), euler_acc=one([0.0, 0.0, 0.0]),
+        position_std=one([0.0, 0.0, 0.01]), euler_std=one([0.0] * 3),
+        velocity_std=one([0.0] * 3), euler_rate_std=one([0.0] * 3))
+    d = Onboard._with_nowcast(ref, pred, est)
+    # x: filter 2e-4 (1e-4 + 1e-4), predictor 1e-4 -> weight 2/3 on the predictor
+    # y: filter 1.01e-2, predictor 1e-4 -> weight 0.99; z: filter var(dp - dd_b) ~ 0 -> 0
+    np.testing.assert_allclose(d.position, [1.0 + 2 / 3, 2.0 + 1.01 / 1.02, 3.0], atol=1e-6)
+    np.testing.assert_array_equal(d.euler, ref.euler)
+    np.testing.assert_array_equal(d.velocity, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(d.acceleration, [0.0, 1.0, 2.0])  # NaN: not given
+    assert d.t == 1.0

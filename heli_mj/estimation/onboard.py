@@ -49,7 +49,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from heli_mj.errors import ConfigError
-from heli_mj.estimation.ekf import DECK_KINDS, Ekf, EkfConfig, Estimate, quat_from_euler
+from heli_mj.estimation.ekf import DB, DECK_KINDS, DP, Ekf, EkfConfig, Estimate, quat_from_euler
 from heli_mj.estimation.ship_reference import ShipReference
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, RATE, VEL
@@ -338,15 +338,7 @@ class Onboard:
                 deck = dataclasses.replace(deck, position=deck.position + est.deck_error)
             pred = self.predicted
             if self._nowcast and pred.ready:
-                # the pose as the filter has it (RTK, altimeter and tag measure it relative to
-                # the helicopter), the rates and accelerations from the deck predictor's
-                # nowcast: its motion model over tens of seconds of the link gives the pad's
-                # velocity 2-3x better than the reference's 0.4 s fit (measured on the default
-                # landing's last 2 s: 0.018-0.032 m/s per axis against 0.061-0.080)
-                now = pred.state(t)
-                deck = DeckState(t=t, position=deck.position, euler=deck.euler,
-                                 velocity=now.velocity, euler_rate=now.euler_rate,
-                                 acceleration=now.acceleration, euler_acc=now.euler_acc)
+                deck = self._with_nowcast(deck, pred.predict(np.array([t])), est)
         elif self.latest_ship is not None:  # fewer messages than a fit: the newest as it is
             msg = self.latest_ship
             z = np.zeros(3)
@@ -370,6 +362,28 @@ class Onboard:
             tag=latest.get("vision"), ship=self.latest_ship, sensing="realistic",
             readings=MappingProxyType(dict(latest)), _estimate=est)
         return obs
+
+    @staticmethod
+    def _with_nowcast(deck: DeckState, pred, est: Estimate) -> DeckState:
+        """The filter's deck at t with the deck predictor's nowcast `pred` (a one-time
+        `DeckPrediction`) fused in. The rates and accelerations are the nowcast's: its motion
+        model over minutes of the link gives the pad's velocity 2-3x better than the
+        reference's 0.4 s fit (default landing's last 2 s: 1.8-3.2 cm/s per axis against
+        6.1-8.0). The pad position is the two estimates' inverse-variance mean per axis,
+        weighted by the variances of the helicopter's position relative to each (the filter's
+        var(dp - dd_b), and var(dp) plus the nowcast's sigma^2; their correlation through the
+        link's shared messages left out): the helicopter-relative position 2.5-2.6 cm rms
+        where the filter's alone was 2.4-3.0 and the predictor's 2.3-3.1 (rows 0, 2.0, 5.5
+        of Table 7.1). The attitude stays the filter's reference (0.03 deg)."""
+        Pe = est.P_error
+        v_filter = np.diag(Pe[DP, DP] + Pe[DB, DB] - Pe[DP, DB] - Pe[DB, DP])
+        v_pred = np.diag(Pe[DP, DP]) + pred.position_std[0] ** 2
+        w = v_filter / (v_filter + v_pred)  # the predictor's weight
+        position = deck.position + w * (pred.position[0] - deck.position)
+        now = pred.state(0)
+        return DeckState(t=deck.t, position=position, euler=deck.euler,
+                         velocity=now.velocity, euler_rate=now.euler_rate,
+                         acceleration=now.acceleration, euler_acc=now.euler_acc)
 
     def fuse(self, t: float, ms: list[Measurement]) -> np.ndarray:
         """The filter's step on the measurements `ms` that arrived by t; the 12-state for the
