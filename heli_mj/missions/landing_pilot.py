@@ -595,11 +595,6 @@ class LandingPilot(BasePilot):
             x0[ATTITUDE] = planned
         plan = self._solve(self.planner.solve, x0, t0, m, target, deck=deck,
                            geometric=True, warm=self.plan)
-        if not plan.ok and self.cfg.mpc.flare_tau > 0.0:
-            # the flare (`MPCConfig.flare_tau`) cannot be met from x0 (a deck dropping away
-            # late leaves too large a gap to close on it): the plan without it
-            plan = self._solve(self.planner.solve, x0, t0, m, target, deck=deck,
-                               geometric=True, warm=self.plan, flare=False)
         if plan.ok:
             self._adopt(plan, t, continuous=self.cfg.replan_continuous)
         self._next_replan = t0 + 1.0 / self.cfg.replan_hz

@@ -108,13 +108,6 @@ class MPCConfig:
     # (t_m - t_k) capped at funnel_max, so the deck cannot be met early (0: thesis's margin)
     funnel_rate: float = 0.10
     funnel_max: float = 0.5
-    # Beyond the thesis: a flare in the touchdown plan. On k = 1..m-1 the CG closes on the deck
-    # (along the deck normal, relative to the pad's velocity) no faster than
-    # flare_speed + gap / flare_tau, gap the skids' height above the deck plane: the plan meets
-    # the deck at about flare_speed instead of braking to sink_rate only in its last sample
-    # (0: no flare rows, the thesis's plan)
-    flare_tau: float = 0.0
-    flare_speed: float = 0.1
     # PIQP (interior point) by default: with the clearance rows OSQP hits its iteration limit
     # on most deck phases (README, "Deviations"); "osqp" remains a setting
     solver: str = "piqp"  # any qpsolvers solver name
@@ -126,11 +119,9 @@ class MPCConfig:
         for name in ("Ts", "q_translational", "q_attitude", "q_input", "feas_tol"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"MPCConfig.{name}={getattr(self, name)!r} must be > 0")
-        for name in ("margin", "margin_release_s", "skid_offset", "sink_rate", "flare_tau"):
+        for name in ("margin", "margin_release_s", "skid_offset", "sink_rate"):
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"MPCConfig.{name}={getattr(self, name)!r} must be >= 0")
-        if not self.flare_speed > 0:
-            raise ConfigError(f"MPCConfig.flare_speed={self.flare_speed!r} must be > 0")
         if self.solver not in qpsolvers.available_solvers:
             raise ConfigError(
                 f"QP solver {self.solver!r} is not installed; available: "

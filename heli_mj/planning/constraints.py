@@ -344,40 +344,6 @@ def deck_clearance(
     return Rows(G, rhs), record
 
 
-def flare_rows(
-    normals: np.ndarray,
-    pads: np.ndarray,
-    pad_vel: np.ndarray,
-    x_trim: np.ndarray,
-    sx: np.ndarray,
-    cfg: MPCConfig,
-    n: int,
-) -> tuple[Rows, dict[str, Any]]:
-    """The touchdown flare (beyond the thesis, `MPCConfig.flare_tau`): rows G z <= h on
-    k = 1..m-1 holding the CG's closing speed on the deck to flare_speed + gap / flare_tau.
-
-    gap_k = N_k'(s_k - s_pf,k) - skid_offset (the CG row of eq. 6.15 without the margin) and the
-    closing speed -N_k'(v_k - v_pf,k), v_pf the pad's velocity:
-    N'v_k + N's_k / tau >= N'v_pf - flare_speed + (N's_pf + skid_offset) / tau.
-    The record holds the rows on the unscaled states: coef . (s_k, v_k) >= bound."""
-    m = len(normals) - 1
-    ks = np.arange(1, m)
-    tau = cfg.flare_tau
-    nk = normals[ks]
-    coef = np.hstack([nk / tau, nk])  # on (s_k, v_k)
-    bound = (np.einsum("ki,ki->k", nk, pad_vel[ks]) - cfg.flare_speed
-             + (np.einsum("ki,ki->k", nk, pads[ks]) + cfg.skid_offset) / tau)
-    # scaled: s = s_trim + sx_s xi_s, v = v_trim + sx_v xi_v; -coef . x <= -bound
-    lhs0 = coef[:, :3] @ x_trim[POS] + coef[:, 3:] @ x_trim[VEL]
-    rhs = -(bound - lhs0)
-    K = len(ks)
-    cols = (ks[:, None] * NX + np.arange(6)[None, :]).ravel()
-    data = (-np.hstack([coef[:, :3] * sx[POS], coef[:, 3:] * sx[VEL]])).ravel()
-    rows = np.repeat(np.arange(K), 6)
-    G = sp.csc_matrix((data, (rows, cols)), shape=(K, n))
-    return Rows(G, rhs), {"k": ks, "coef": coef, "bound": bound}
-
-
 # ----------------------------------------------------------------------------------------
 # the check of an answer
 # ----------------------------------------------------------------------------------------
@@ -408,11 +374,4 @@ def violations(model: DiscreteModel, plan: Plan) -> dict[str, float]:
         lhs = (np.einsum("ji,ji->j", g["coef"][:, :3], x[k][:, POS])
                + np.einsum("ji,ji->j", g["coef"][:, 3:], x[k][:, EUL]) + g["const"])
         out["deck_plane"] = float(np.max(g["bound"] - lhs, initial=0.0))
-        f = g.get("flare")
-        if f is not None:  # the flare rows (`flare_rows`), counted with the deck plane's
-            k = f["k"]
-            lhs = (np.einsum("ji,ji->j", f["coef"][:, :3], x[k][:, POS])
-                   + np.einsum("ji,ji->j", f["coef"][:, 3:], x[k][:, VEL]))
-            out["deck_plane"] = max(out["deck_plane"],
-                                    float(np.max(f["bound"] - lhs, initial=0.0)))
     return out

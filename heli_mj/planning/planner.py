@@ -232,15 +232,13 @@ class TrajectoryPlanner:
         warm: Plan | np.ndarray | None = None,
         rest_steps: int = 0,
         q_rate: float = 0.0,
-        flare: bool = True,
     ) -> Plan:
         """Plan m steps from x0 at t0 to `target` at t0 + m T_s (eq. 6.13).
 
         rest_steps: the last inputs are fixed at the trim (du = 0), for a plan that ends at rest.
         q_rate: weight on input changes between samples (0: the thesis's cost, eq. 6.6).
 
-        geometric (default: deck is not None) imposes eq. 6.15 against `deck`, and with
-        `MPCConfig.flare_tau` > 0 and `flare` the flare rows (`constraints.flare_rows`). warm is a
+        geometric (default: deck is not None) imposes eq. 6.15 against `deck`. warm is a
         previous Plan (shifted by the elapsed samples) or a raw scaled solution vector.
         Never raises on infeasibility: returns a Plan with ok=False and a reason (PlanError
         only for a request that cannot be posed: geometric without a deck, m < 1)."""
@@ -284,7 +282,7 @@ class TrajectoryPlanner:
         deck_rows = None
         if geometric:
             assert deck is not None
-            G, h, deck_rows = self._deck_rows(st, tk, deck, sx, warm, flare)
+            G, h, deck_rows = self._deck_rows(st, tk, deck, sx, warm)
         base.update(deck_rows=deck_rows)
 
         initvals = self._initvals(warm, st, x0, target, t0, sx, su)
@@ -300,7 +298,7 @@ class TrajectoryPlanner:
             for _ in range(cfg.relinearize):
                 if not plan.ok:
                     break
-                G, h, deck_rows = self._deck_rows(st, tk, deck, sx, plan, flare)
+                G, h, deck_rows = self._deck_rows(st, tk, deck, sx, plan)
                 base.update(deck_rows=deck_rows)
                 problem = qpsolvers.Problem(st.P, q, G, h, st.Aeq, beq, lb, ub)
                 plan = self._attempt(problem, settings, plan.z, base, sx, su, qx)
@@ -318,34 +316,32 @@ class TrajectoryPlanner:
 
     def _deck_samples(
         self, deck: DeckMotion, tk: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Deck normal, pad position, attitude and pad velocity at the sample times. Cached per
-        deck and time: receding replans reuse the grid t_m - k T_s (the deck motion is
-        deterministic)."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Deck normal, pad position and attitude at the sample times. Cached per deck and
+        time: receding replans reuse the grid t_m - k T_s (the deck motion is deterministic)."""
         cache = self._deck_cache
         if cache.get("deck") is not deck:
             cache.clear()
             cache["deck"] = deck
-        out = np.empty((len(tk), 12))
+        out = np.empty((len(tk), 9))
         for k, t in enumerate(tk.tolist()):
             key = round(t, 9)
             row = cache.get(key)
             if row is None:
                 ds = deck.state(t)
-                row = np.concatenate([ds.normal_up, ds.position, ds.euler, ds.velocity])
+                row = np.concatenate([ds.normal_up, ds.position, ds.euler])
                 if len(cache) < 4096:
                     cache[key] = row
             out[k] = row
-        return out[:, 0:3], out[:, 3:6], out[:, 6:9], out[:, 9:12]
+        return out[:, 0:3], out[:, 3:6], out[:, 6:9]
 
     def _deck_rows(
         self, st: _Structure, tk: np.ndarray, deck: DeckMotion, sx: np.ndarray,
-        nominal: Plan | np.ndarray | None, flare: bool = True,
+        nominal: Plan | np.ndarray | None,
     ) -> tuple[sp.csc_matrix, np.ndarray, dict[str, Any]]:
-        """Deck-plane rows G z <= h (eq. 6.15-6.16, extended; with `flare`, the flare rows
-        below them) and their record (see Plan); clearance rows are linearized about `nominal`
-        when it is a successful Plan."""
-        normals, pads, eul_deck, pad_vel = self._deck_samples(deck, tk)
+        """Deck-plane rows G z <= h (eq. 6.15-6.16, extended) and their record (see Plan);
+        clearance rows are linearized about `nominal` when it is a successful Plan."""
+        normals, pads, eul_deck = self._deck_samples(deck, tk)
         delta = self.margin(tk, tk[-1])
         eul_nom = None
         if self.config.clearance_points is not None:
@@ -353,11 +349,6 @@ class TrajectoryPlanner:
                                          self.x_trim[EUL], eul_deck)
         rows, record = C.deck_clearance(normals, pads, delta, eul_nom, self.x_trim, sx,
                                         self.config, st.deck_pattern, st.n)
-        if flare and self.config.flare_tau > 0.0 and len(tk) > 2:
-            flare, record["flare"] = C.flare_rows(normals, pads, pad_vel, self.x_trim, sx,
-                                                  self.config, st.n)
-            return (sp.vstack([rows.A, flare.A], format="csc"),
-                    np.concatenate([rows.b, flare.b]), record)
         return rows.A, rows.b, record
 
     def _attempt(
