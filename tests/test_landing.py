@@ -145,3 +145,41 @@ def test_short_deck_prediction_waits_for_a_quiet_deck():
     assert r["safe"], r
     ds = SinusoidDeck(dt_pf=1.0).state(r["t_m"])
     assert np.degrees(np.arccos(-ds.normal_up[2])) < cfg.quiet_tilt_deg
+
+
+def test_realistic_touchdown_follows_the_deck_rotation():
+    # the realistic preset's uncertain decision lands on the most nearly level predicted deck,
+    # which eq. 6.1's deck passes at 15-30 deg/s of roll and pitch rate; with the attitude
+    # slaved to the translation the skids met it at v_norm 0.361 m/s (dt_pf = 0.5, against
+    # 0.237 at the CG). The terminal attitude (the plan's attitude and rates, the deck's at
+    # t_m, over the last 0.5 s) meets it at 0.19 m/s; realistic_air keeps its own cascade
+    import dataclasses
+
+    from heli_mj.control.cascade import REALISTIC_AIR_CASCADE
+    from heli_mj.missions.presets import REALISTIC_TERMINAL, preset
+
+    cfg = preset("realistic", dt_pf=0.5)
+    for k, v in REALISTIC_TERMINAL.items():
+        assert getattr(cfg.cascade, k) == v
+    assert preset("realistic_air").cascade == REALISTIC_AIR_CASCADE
+    assert preset("thesis").cascade.terminal_attitude_s == 0.0
+    r = land(cfg)
+    assert r["safe"] and not r["attempts"]
+    assert r["v_norm"] <= 0.3 and r["v_par"] <= 0.3, r
+    # the same landing with the attitude slaved to the translation (the old realistic)
+    old = land(dataclasses.replace(cfg, cascade=dataclasses.replace(
+        cfg.cascade, terminal_attitude_s=0.0, terminal_lead_s=0.0, terminal_hold_s=0.0)))
+    assert old["v_norm"] > 0.3
+
+
+def test_terminal_attitude_gate_on_the_deck_rotation():
+    # realistic: the terminal attitude only on a deck predicted to rotate faster than
+    # terminal_rate_deg_s at t_m (eq. 6.1's at its quiet moments; not a frigate's)
+    from heli_mj.errors import ConfigError
+    from heli_mj.missions.landing_config import DeckPredictionConfig
+    from heli_mj.missions.presets import REALISTIC_PREDICTION, preset
+
+    assert preset("realistic").prediction.terminal_rate_deg_s == 10.0
+    assert REALISTIC_PREDICTION.terminal_rate_deg_s == 0.0  # realistic_air: always
+    with pytest.raises(ConfigError, match="terminal_rate_deg_s"):
+        DeckPredictionConfig(terminal_rate_deg_s=-1.0)

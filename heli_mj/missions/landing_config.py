@@ -142,6 +142,13 @@ class DeckPredictionConfig:
     guard_clearance: float = setting(0.6, "... outside the touchdown phase (approach, hover, "
                                      "go-around), the skids kept this far above the deck, m",
                                      lo=0.0, hi=20.0)
+    # the terminal attitude (`CascadeConfig.terminal_attitude_s`) gated on the deck's rotation:
+    # a deck swinging through level (eq. 6.1's at its quiet moments, 15-30 deg/s) is met with
+    # the skids rotating with it; a ship's deck rotating slowly is met with the attitude the
+    # translation needs (following its tilt there drove the helicopter across the pad)
+    terminal_rate_deg_s: float = setting(0.0, "the cascade's terminal attitude only when the "
+                                         "deck at t_m is predicted to rotate faster than this, "
+                                         "deg/s (0: always)", lo=0.0, hi=360.0)
     relative: str = setting("auto", "feed the deck predictor the pad heights the pilot's own "
                             "altimeter and tag readings give, beside the ship link (auto: for "
                             "a measured predictor; needs realistic sensing)", choices=RETARGETS)

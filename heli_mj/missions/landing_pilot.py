@@ -13,7 +13,9 @@ the uncertain landing ends with a small press below the predicted deck (`_press`
 uncertain decision the reference is also held back by a deck guard (`DeckGuard`: a flare onto
 the deck as the newest prediction has it now, a clearance above it outside the touchdown
 phase), and the hover is raised when the measured pad rises above the highest position it
-was set on (`_raise_hover`)."""
+was set on (`_raise_hover`). With the cascade's terminal attitude on, the attitude loop follows
+the plan's attitude and rates around t_m (`_terminal_attitude`), optionally only on a deck
+predicted to rotate fast there (`DeckPredictionConfig.terminal_rate_deg_s`)."""
 
 from __future__ import annotations
 
@@ -106,6 +108,7 @@ class LandingPilot(BasePilot):
                       if self.uncertain and self.pcfg.guard_decel > 0.0 else None)
         self._report = PilotReport()
         self._u_at_touchdown = None
+        self._turning: tuple | None = None  # (t_m, the deck rotates fast there: `_deck_turning`)
         self.stop_at = np.inf
         self.hover_point = deck_mean(deck) + np.array([0.0, 0.0, -cfg.hover_height])
 
@@ -705,9 +708,23 @@ class LandingPilot(BasePilot):
                 or not hasattr(self.ref_fn, "sample")):
             return
         w = terminal_weight(t, self.t_m, c.terminal_attitude_s, c.terminal_hold_s)
-        if w > 0.0:
+        if w > 0.0 and self._deck_turning():
             ref = self.ref_fn.sample(float(t + c.terminal_lead_s))
             self.cascade.set_attitude_target(ref[9:12], ref[12:15], w)
+
+    def _deck_turning(self) -> bool:
+        """True unless `DeckPredictionConfig.terminal_rate_deg_s` gates the terminal attitude
+        off: the deck the plan was made on rotates at t_m slower than that (|omega|, deg/s).
+        Decided once per t_m."""
+        lim = self.pcfg.terminal_rate_deg_s
+        if lim <= 0.0:
+            return True
+        if self._turning is None or self._turning[0] != self.t_m:
+            deck = self.plan.deck if self.plan is not None and self.plan.deck is not None \
+                else self.deck
+            omega = np.asarray(deck.state(float(self.t_m)).omega_world, dtype=float)
+            self._turning = (self.t_m, bool(math.degrees(np.linalg.norm(omega)) > lim))
+        return self._turning[1]
 
     def reference(self) -> Reference | None:
         return None if self.phase == "settle" else self._track.reference()

@@ -11,7 +11,10 @@
   replanning, up to 240 s of hovering for the deck to come within its limits and 300 s of run
   for the attempts, negative thrust holding it on the deck after touchdown (`hold_down`,
   `HOLD_DOWN` 30 N), weight-on-skids switches that report the first reading above their
-  threshold (`REALISTIC_SKIDS`); the compliant gear (spring-damper skids, `GearConfig`).
+  threshold (`REALISTIC_SKIDS`); the compliant gear (spring-damper skids, `GearConfig`); the
+  terminal attitude (`REALISTIC_TERMINAL`: realistic_air's, from 0.5 s before t_m the attitude
+  loop follows the plan's attitude and rates, the deck's at t_m) on a deck predicted to rotate
+  faster than 10 deg/s at t_m (`REALISTIC_TOUCHDOWN_PREDICTION`).
   (The EKF's own deck reference is the ship data link's messages,
   `heli_mj.estimation.ship_reference`, not the deck motion.)
 - "realistic_air": "realistic" in the air and through the actuators of `REALISTIC_AIR` and
@@ -76,6 +79,20 @@ REALISTIC_AIR_LANDING = {"replan_from": "reference"}
 # switch debounced over two samples never reports: the pilot flew on, and the skid left the
 # deck again (a bounce) before it settled.
 REALISTIC_SKIDS = SkidsConfig(debounce_s=0.0)
+# realistic's terminal attitude (`CascadeConfig.terminal_attitude_s`), realistic_air's: the
+# deck the uncertain decision lands on is the most nearly level one, which eq. 6.1's deck
+# passes at its largest roll and pitch rates (measured: 15-30 deg/s at t_m); a helicopter
+# whose attitude stays slaved to its translation meets it with the skids swinging against the
+# deck's rotation (sweep: v_norm up to 0.36 m/s at the skid against 0.24 at the CG).
+# Following the plan's attitude and rates (the deck's at t_m) over the last 0.5 s takes the
+# sweep's worst v_norm to 0.24 m/s
+REALISTIC_TERMINAL = {"terminal_attitude_s": 0.5, "terminal_lead_s": 0.1,
+                      "terminal_hold_s": 0.35}
+# ... only on a deck predicted to rotate faster than 10 deg/s at t_m
+# (`DeckPredictionConfig.terminal_rate_deg_s`): on frigate decks (a few deg/s) it moved the
+# skids across the pad (of 7 safe sea-state 3-5 rows, 2 became unsafe: s_e 21 cm, v_par 0.58)
+REALISTIC_TOUCHDOWN_PREDICTION = dataclasses.replace(REALISTIC_PREDICTION,
+                                                     terminal_rate_deg_s=10.0)
 DEFAULT_PRESET = "thesis"  # the Python API's: LandingConfig() is the thesis's landing
 # the command line's (`land`, `campaign`, `config`) when no --preset and no file's preset: the
 # pilot on its sensors and the predicted deck, as a real landing system would fly
@@ -87,9 +104,12 @@ SWEEP_PRESETS = ("thesis", "realistic")
 def preset_cascade(name: str, actuators: ActuatorsConfig) -> CascadeConfig:
     """The cascade preset `name` flies through `actuators` unless one is chosen: the one
     redesigned for realistic actuators (`cascade_for`), with the terminal attitude on in
-    realistic_air (`REALISTIC_AIR_CASCADE`); the landing's default with ideal ones."""
+    realistic_air (`REALISTIC_AIR_CASCADE`); the landing's default with ideal ones; in
+    realistic, either with the terminal attitude on (`REALISTIC_TERMINAL`)."""
     if name == "realistic_air" and actuators.realistic:
         return REALISTIC_AIR_CASCADE
+    if name == "realistic":
+        return dataclasses.replace(cascade_for(actuators.realistic), **REALISTIC_TERMINAL)
     return cascade_for(actuators.realistic)
 
 
@@ -130,7 +150,8 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     if gear_kw:
         gear = dataclasses.replace(gear, **gear_kw)
     prediction = overrides.pop("prediction", None) or (
-        DeckPredictionConfig() if name == "thesis" else REALISTIC_PREDICTION)
+        DeckPredictionConfig() if name == "thesis" else REALISTIC_PREDICTION
+        if name == "realistic_air" else REALISTIC_TOUCHDOWN_PREDICTION)
     if predictor is not None:
         prediction = dataclasses.replace(prediction, predictor=predictor)
     if name != "thesis":
