@@ -125,6 +125,17 @@ class DeckPredictionConfig:
     press_s: float = setting(0.5, "... over this long, s", lo=0.0, hi=5.0, open_lo=True)
     press_rate: float = setting(0.1, "... and after t_m, until weight on skids, deeper at this "
                                 "rate, m/s", lo=0.0, hi=2.0)
+    # the let-down (`LandingPilot._let_down_step`): past t_m a skid resting on the deck below
+    # the weight-on-skids threshold (a graze, a few N on one skid corner) is pushed down by
+    # the collective itself, not only through the cascade's position gain on the press
+    let_down_rate: float = setting(20.0, "uncertain decision: after t_m, until weight on skids, "
+                                   "while the lowest skid corner is estimated within "
+                                   "let_down_gap of the deck, the collective sinks below the "
+                                   "cascade's at this rate, N/s (0: off)", lo=0.0, hi=500.0)
+    let_down_gap: float = setting(0.03, "... skid clearance (lowest corner above the nowcast "
+                                  "deck plane) within which it sinks; above it the deficit "
+                                  "returns to zero at the same rate, m", lo=0.0, hi=0.5,
+                                  open_lo=True)
     # the deck guard (beyond the thesis; `heli_mj.missions.landing_pilot.DeckGuard`): the
     # reference never closes on the deck as the newest prediction has it now (the nowcast, fed
     # the helicopter's own altimeter and tag readings) faster than a braking law allows, so a

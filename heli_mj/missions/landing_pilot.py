@@ -28,9 +28,10 @@ from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.estimation.deck.relative import RelativeDeckReadings, planned_deck_state
 from heli_mj.missions.free_flight import TrajectoryPilot
 from heli_mj.missions.landing_config import LandingConfig
+from heli_mj.model.dynamics import rotation
 from heli_mj.model.params import HeliParams
 from heli_mj.model.rotor import reaction_torque
-from heli_mj.model.state import ATTITUDE, POS, VEL
+from heli_mj.model.state import ATTITUDE, EUL, POS, VEL
 from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.sim.observation import Observation
@@ -106,6 +107,12 @@ class LandingPilot(BasePilot):
                       if self.uncertain and self.pcfg.guard_decel > 0.0 else None)
         self._report = PilotReport()
         self._u_at_touchdown = None
+        # the let-down (`_let_down_step`): the collective's deficit below the cascade's (N),
+        # and the collective last commanded with it (None: never in use)
+        self._let_down = 0.0
+        self._let_down_T: float | None = None
+        self._skid_corners = np.array([p for p in cfg.mpc.clearance_points
+                                       if p[2] >= cfg.mpc.skid_offset - 1e-9], dtype=float)
         self.stop_at = np.inf
         self.hover_point = deck_mean(deck) + np.array([0.0, 0.0, -cfg.hover_height])
 
@@ -437,6 +444,7 @@ class LandingPilot(BasePilot):
         n = len(self.attempts)
         self._emit(f"go-around {n}: {reason}")
         self.t_m = None
+        self._let_down = 0.0
         self._committed = None
         self._replan_fails = 0
         self._next_replan = np.inf
@@ -676,8 +684,9 @@ class LandingPilot(BasePilot):
             # 7.1 has no after-touchdown; here the collective is ramped down, disc level,
             # tail rotor balancing the reaction torque (no spin on the deck), and with
             # `hold_down` on into negative thrust that holds the skids on the deck
-            if self._u_at_touchdown is None:
-                self._u_at_touchdown = self.cascade.last_T_M
+            if self._u_at_touchdown is None:  # the collective last commanded
+                self._u_at_touchdown = (self.cascade.last_T_M if self._let_down_T is None
+                                        else self._let_down_T)
             T_M = settle_collective(cfg, self._u_at_touchdown, t - self.t_touchdown)
             T_T = reaction_torque(self.params, T_M) / -self.params.x_t
             return np.array([0.0, 0.0, T_M, T_T])
@@ -693,7 +702,41 @@ class LandingPilot(BasePilot):
                 and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
         self._terminal_attitude(t)
-        return self._track.command(obs)
+        return self._let_down_step(t, x, self._track.command(obs))
+
+    def _skid_clearance(self, t: float, x: np.ndarray) -> float:
+        """The lowest skid corner's height (m) above the nowcast deck plane, on the estimate
+        `x` (the corners: the planner's clearance points at the skid bottoms)."""
+        ds = self.deck.state(float(t))
+        R = rotation(x[EUL])  # body FRD -> NED
+        p = np.asarray(x[POS], dtype=float) + self._skid_corners @ R.T
+        return float(np.min((p - ds.position) @ ds.normal_up))
+
+    def _let_down_step(self, t: float, x: np.ndarray, u):
+        """Under uncertainty, past t_m and still without weight on skids: while the lowest skid
+        corner is estimated within `let_down_gap` of the deck, the collective sinks below the
+        cascade's at `let_down_rate` (and the deficit returns to zero at that rate once it is
+        not), the tail rotor moved with the main rotor's reaction torque (sec. 2.2.2). A skid
+        that grazes the deck on its corner with a few N, below the switches' threshold, is
+        so pressed onto it until they report weight, rather than held there by a hovering
+        rotor until the deck moves away (a bounce); the press of the reference alone works
+        only through the cascade's position gain. Returns the inputs to apply."""
+        pc = self.pcfg
+        if (not self.uncertain or pc.let_down_rate <= 0.0 or self.phase != "touchdown"
+                or self.t_m is None or u is None or (t < self.t_m and self._let_down == 0.0)):
+            return u
+        near = t >= self.t_m and self._skid_clearance(t, x) <= pc.let_down_gap
+        step = pc.let_down_rate * self.dt
+        self._let_down = self._let_down + step if near else max(0.0, self._let_down - step)
+        u = np.array(u, dtype=float)
+        T0 = float(u[2])
+        T1 = max(T0 - self._let_down, self.cfg.cascade.T_M_limits[0])
+        u[2] = T1
+        # T_T balances Q_M (sec. 2.2.2): the deficit's change of reaction torque
+        u[3] += (reaction_torque(self.params, T1) - reaction_torque(self.params, T0)) \
+            / -self.params.x_t
+        self._let_down_T = T1
+        return u
 
     def _terminal_attitude(self, t: float) -> None:
         """Around t_m (`terminal_weight`), hand the attitude loop the plan's attitude and
