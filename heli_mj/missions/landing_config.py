@@ -136,6 +136,13 @@ class DeckPredictionConfig:
                                   "deck plane) within which it sinks; above it the deficit "
                                   "returns to zero at the same rate, m", lo=0.0, hi=0.5,
                                   open_lo=True)
+    # after t_m the plan's reference is its tail on the deck it was planned on (the prediction
+    # of the last replan, a second or more old): a contact late by seconds meets the pad where
+    # that prediction had it, tens of cm from where it is
+    pad_track_s: float = setting(0.5, "uncertain decision: after t_m, until weight on skids, "
+                                 "the horizontal reference follows the newest nowcast of the "
+                                 "pad instead of the plan's deck, through a critically damped "
+                                 "filter of this time constant, s (0: off)", lo=0.0, hi=10.0)
     # the deck guard (beyond the thesis; `heli_mj.missions.landing_pilot.DeckGuard`): the
     # reference never closes on the deck as the newest prediction has it now (the nowcast, fed
     # the helicopter's own altimeter and tag readings) faster than a braking law allows, so a

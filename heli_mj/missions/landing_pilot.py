@@ -111,6 +111,7 @@ class LandingPilot(BasePilot):
         # and the collective last commanded with it (None: never in use)
         self._let_down = 0.0
         self._let_down_T: float | None = None
+        self._pad: list | None = None  # the pad tracking's filter state (`_pad_track`)
         self._skid_corners = np.array([p for p in cfg.mpc.clearance_points
                                        if p[2] >= cfg.mpc.skid_offset - 1e-9], dtype=float)
         self.stop_at = np.inf
@@ -616,6 +617,7 @@ class LandingPilot(BasePilot):
         press = self._press(t)
         if press is not None:
             pos, vel = pos + press[0], vel + press[1]
+        pos, vel, acc = self._pad_track(t, pos, vel, acc)
         if self.guard is not None and self.phase in ("approach", "hover", "touchdown") \
                 and self.deck.ready:
             landing = self.phase == "touchdown"
@@ -625,6 +627,44 @@ class LandingPilot(BasePilot):
                 t, pos, vel, acc, self.deck.state, landing,
                 None if planned is None else (lambda tt: planned_deck_state(planned, tt)))
         return pos, vel, acc
+
+    def _pad_track(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Under uncertainty, after t_m and until weight on skids: the reference moved
+        horizontally by an offset that follows how far the newest nowcast's touchdown point
+        (eq. 6.13's: the pad raised skid_offset along N_pf) is from the plan's deck's, and how
+        fast (position, velocity and acceleration offsets). Past t_m the plan's reference is its
+        tail on the deck it was planned on, which no replan updates any more; a contact late
+        by seconds would meet the pad where that older prediction had it. The offset is a
+        critically damped second-order filter of that difference (natural frequency
+        1/`pad_track_s`; zero at t_m, the reference continuous), fed its rate as well, so it
+        follows a pad drifting at a steady speed without lag while the nowcast's jumps (a tag
+        reading's correction) reach the attitude only smoothed. Vertical: unchanged (the press
+        and the deck guard work on the nowcast)."""
+        pc = self.pcfg
+        if (not self.uncertain or pc.pad_track_s <= 0.0 or self.phase != "touchdown"
+                or self.t_m is None or t <= self.t_m or self.plan is None
+                or self.plan.deck is None or not self.deck.ready):
+            self._pad = None
+            return pos, vel, acc
+        if self._pad is None:  # [t, offset, its rate, its acceleration]
+            self._pad = [self.t_m, np.zeros(3), np.zeros(3), np.zeros(3)]
+        pad = self._pad
+        dt = t - pad[0]
+        if dt > 0.0:
+            off = self.cfg.mpc.skid_offset
+            now, was = self.deck.state(float(t)), planned_deck_state(self.plan.deck, float(t))
+            p_now = now.position + off * now.normal_up
+            p_was = was.position + off * was.normal_up
+            dp = p_now - p_was
+            dv = now.point_velocity(p_now) - was.point_velocity(p_was)
+            dp[2] = dv[2] = 0.0
+            w = 1.0 / pc.pad_track_s
+            a = w * w * (dp - pad[1]) + 2.0 * w * (dv - pad[2])
+            pad[2] = pad[2] + a * dt  # semi-implicit Euler, one step per control tick
+            pad[1] = pad[1] + pad[2] * dt
+            pad[0], pad[3] = t, a
+        return pos + pad[1], vel + pad[2], acc + pad[3]
 
     def _feed_relative(self, obs: Observation) -> None:
         """Hand the predictor the pad heights the pilot's altimeter and tag readings give
