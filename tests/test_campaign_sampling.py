@@ -88,18 +88,20 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # DeckPredictionConfig.press_m / press_s / relative: realistic rows fly differently; and
     # with the deck guard, DeckPredictionConfig.guard_* / press_rate and the realistic
     # preset's weight-on-skids switches without debounce: realistic rows fly differently, the
-    # thesis's rows as before but under a config that records the new settings)
-    assert CampaignConfig().hash() == "7f3e62b5e146e9c6"
-    assert CampaignConfig(seed=1).hash() == "8002272b6fae5206"
+    # thesis's rows as before but under a config that records the new settings; and with the
+    # contact logic past t_m, DeckPredictionConfig.let_down_rate / let_down_gap / pad_track_s:
+    # realistic rows touching down late fly differently)
+    assert CampaignConfig().hash() == "0ae062a57a724aba"
+    assert CampaignConfig(seed=1).hash() == "b1dd8555d368b0a2"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "9c209def0383b08a"
+    assert fast.hash() == "d0b4b1536ee63d10"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, its
     # deck prediction settings since the deck predictors fly, and the RMS deck limits'
     # settings since those: the default campaign's decks, starts and gusts are unchanged)
-    assert digests == {0: "550f9e4d8b36eb63", 1: "3517c5706452a520", 2: "3fcbfe918c45df25",
-                       3: "3648006cd47b1520", 17: "f39db7cef9d52d74"}
+    assert digests == {0: "e3b0311e382d3434", 1: "b0a72318bd00690b", 2: "be1e12cb5364a9b0",
+                       3: "df62a13cb9b89e3e", 17: "fd01921f90c2b3d9"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),
