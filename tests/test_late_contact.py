@@ -106,7 +106,6 @@ class _Plan:
 def test_pad_tracking_moves_the_late_reference_onto_the_newest_nowcast():
     p = _pilot()
     p.plan = _Plan()
-    w = 1.0 / p.pcfg.pad_track_s
     pos, vel, acc = np.array([1.0, 2.0, -3.0]), np.array([0.1, 0.2, 0.3]), np.zeros(3)
     assert p._pad_track(10.0, pos, vel, acc) == (pos, vel, acc)  # not before t_m
     got = [p._pad_track(10.0 + k * DT, pos, vel, acc) for k in range(1, 1001)]  # 4 s
@@ -117,13 +116,13 @@ def test_pad_tracking_moves_the_late_reference_onto_the_newest_nowcast():
     p_end, v_end, a_end = got[-1]
     np.testing.assert_allclose(p_end[:2] - pos[:2], 4.0 * _Drifted.drift[:2], atol=5e-4)
     np.testing.assert_allclose(v_end[:2] - vel[:2], _Drifted.drift[:2], atol=5e-4)
-    assert np.abs(a_end).max() < 1e-2
     assert p_end[2] == pos[2] and v_end[2] == vel[2]  # vertical: the press's and the guard's
-    # the offset's acceleration (what the attitude sees) stays within what the filter allows
-    # for the drift: 2 w |drift| at the start (plus w^2 times the first tick's drift), decaying
-    acc_norm = [float(np.linalg.norm(a[:2])) for _, _, a in got]
-    assert max(acc_norm) <= 1.01 * 2.0 * w * float(np.linalg.norm(_Drifted.drift))
-    assert acc_norm[250] < 0.5 * acc_norm[0]
+    # the acceleration is the plan's: no step in the attitude reference at t_m
+    assert all(a is acc for _, _, a in got)
+    # the offset's rate rises smoothly from zero, overshooting the drift's speed by at most
+    # the critically damped filter's e^-2 = 13.5 % (the position error is v t e^(-t w))
+    speed = [float(np.linalg.norm(v[:2] - vel[:2])) for _, v, _ in got]
+    assert speed[0] < 0.01 and max(speed) <= 1.14 * float(np.linalg.norm(_Drifted.drift))
     # a go-around (or the settle) ends it; the next attempt starts from zero again
     p.phase = "settle"
     assert p._pad_track(14.1, pos, vel, acc) == (pos, vel, acc) and p._pad is None

@@ -633,22 +633,25 @@ class LandingPilot(BasePilot):
         """Under uncertainty, after t_m and until weight on skids: the reference moved
         horizontally by an offset that follows how far the newest nowcast's touchdown point
         (eq. 6.13's: the pad raised skid_offset along N_pf) is from the plan's deck's, and how
-        fast (position, velocity and acceleration offsets). Past t_m the plan's reference is its
+        fast. Past t_m the plan's reference is its
         tail on the deck it was planned on, which no replan updates any more; a contact late
         by seconds would meet the pad where that older prediction had it. The offset is a
         critically damped second-order filter of that difference (natural frequency
         1/`pad_track_s`; zero at t_m, the reference continuous), fed its rate as well, so it
         follows a pad drifting at a steady speed without lag while the nowcast's jumps (a tag
-        reading's correction) reach the attitude only smoothed. Vertical: unchanged (the press
-        and the deck guard work on the nowcast)."""
+        reading's correction) reach the attitude only smoothed. Position and velocity offsets
+        only: the filter's acceleration, fed forward, would step the attitude reference at t_m
+        (measured on the sweep's dt_pf = 5.0, contact 14 ms after t_m: v_norm 0.359 -> 0.368
+        with it, 0.360 without). Vertical: unchanged (the press and the deck guard work on the
+        nowcast)."""
         pc = self.pcfg
         if (not self.uncertain or pc.pad_track_s <= 0.0 or self.phase != "touchdown"
                 or self.t_m is None or t <= self.t_m or self.plan is None
                 or self.plan.deck is None or not self.deck.ready):
             self._pad = None
             return pos, vel, acc
-        if self._pad is None:  # [t, offset, its rate, its acceleration]
-            self._pad = [self.t_m, np.zeros(3), np.zeros(3), np.zeros(3)]
+        if self._pad is None:  # [t, offset, its rate]
+            self._pad = [self.t_m, np.zeros(3), np.zeros(3)]
         pad = self._pad
         dt = t - pad[0]
         if dt > 0.0:
@@ -663,8 +666,8 @@ class LandingPilot(BasePilot):
             a = w * w * (dp - pad[1]) + 2.0 * w * (dv - pad[2])
             pad[2] = pad[2] + a * dt  # semi-implicit Euler, one step per control tick
             pad[1] = pad[1] + pad[2] * dt
-            pad[0], pad[3] = t, a
-        return pos + pad[1], vel + pad[2], acc + pad[3]
+            pad[0] = t
+        return pos + pad[1], vel + pad[2], acc
 
     def _feed_relative(self, obs: Observation) -> None:
         """Hand the predictor the pad heights the pilot's altimeter and tag readings give
