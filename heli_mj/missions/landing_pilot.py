@@ -13,7 +13,9 @@ the uncertain landing ends with a small press below the predicted deck (`_press`
 uncertain decision the reference is also held back by a deck guard (`DeckGuard`: a flare onto
 the deck as the newest prediction has it now, a clearance above it outside the touchdown
 phase), and the hover is raised when the measured pad rises above the highest position it
-was set on (`_raise_hover`)."""
+was set on (`_raise_hover`). Past t_m, until the skids report weight, the uncertain landing
+lowers the collective while the skids are estimated at the deck (`_let_down_step`) and moves
+the horizontal reference onto the newest nowcast of the pad (`_pad_track`)."""
 
 from __future__ import annotations
 
