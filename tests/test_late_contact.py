@@ -171,7 +171,7 @@ def test_a_graze_below_the_switch_threshold_is_pressed_down_not_bounced():
     assert r0["touched_down"] and r0["success"] and r0["bounces"] >= 1 and not r0["safe"], r0
     assert r0["t_first_contact"] > r0["t_m"]
     # with it: the skid is pressed on until the switches report weight (measured: safe,
-    # v_norm 0.096 m/s, s_e 2.0 cm, no bounce)
+    # v_norm 0.151 m/s, s_e 2.1 cm, no bounce)
     r = land(cfg, deck=deck, wind=wind)
     assert r["safe"] and r["bounces"] == 0, r
     assert r["v_norm"] < 0.2 and r["s_e"] < 0.05, r
