@@ -22,7 +22,8 @@
   attitude loop follows the plan's attitude and rates, the deck's at t_m), replanning from
   its own reference (through the lagging rotor the loop closed through the planner on the
   measured state is unstable) and holding the skids down after touchdown with the collective
-  below flat pitch (`HOLD_DOWN`). Kept apart from "realistic", whose figures stay those of
+  below flat pitch (`HOLD_DOWN`), without the realistic preset's contact logic past t_m
+  (`REALISTIC_AIR_PREDICTION`). Kept apart from "realistic", whose figures stay those of
   ideal actuators in still air (README, "Air and actuators in the loop").
 
 Realistic actuators without a cascade chosen by the caller get the redesigned cascade: the
@@ -67,6 +68,11 @@ REALISTIC_LANDING = {"planner": "receding", "max_time": 300.0, "max_wait_s": 240
 # the realistic presets' deck prediction: `ar`, and the landing moment chosen under the deck
 # limits whatever the predictor (`--predictor oracle` then differs only in the prediction)
 REALISTIC_PREDICTION = DeckPredictionConfig(predictor=REALISTIC_PREDICTOR, decision="uncertain")
+# realistic_air: without the contact logic past t_m (the let-down, the pad tracking), its
+# figures those of its own sweep as measured before them (with them: 14/14 safe too, worst
+# v_norm 0.421 m/s against 0.408)
+REALISTIC_AIR_PREDICTION = dataclasses.replace(REALISTIC_PREDICTION, let_down_rate=0.0,
+                                               pad_track_s=0.0)
 # realistic_air replans from its own reference: through the lagging rotor the loop closed
 # through the planner on the measured state is unstable (README, "Air and actuators in the loop")
 REALISTIC_AIR_LANDING = {"replan_from": "reference"}
@@ -130,7 +136,8 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
     if gear_kw:
         gear = dataclasses.replace(gear, **gear_kw)
     prediction = overrides.pop("prediction", None) or (
-        DeckPredictionConfig() if name == "thesis" else REALISTIC_PREDICTION)
+        DeckPredictionConfig() if name == "thesis"
+        else REALISTIC_AIR_PREDICTION if real else REALISTIC_PREDICTION)
     if predictor is not None:
         prediction = dataclasses.replace(prediction, predictor=predictor)
     if name != "thesis":
