@@ -90,18 +90,20 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # preset's weight-on-skids switches without debounce: realistic rows fly differently, the
     # thesis's rows as before but under a config that records the new settings; and with the
     # realistic preset's terminal attitude and DeckPredictionConfig.terminal_rate_deg_s: the
-    # same, realistic rows on eq. 6.1's deck fly differently)
-    assert CampaignConfig().hash() == "e657915298db8aba"
-    assert CampaignConfig(seed=1).hash() == "30659994f82dc8ee"
+    # same, realistic rows on eq. 6.1's deck fly differently; and with the contact logic past
+    # t_m, DeckPredictionConfig.let_down_rate / let_down_gap / pad_track_s: realistic rows
+    # touching down late fly differently)
+    assert CampaignConfig().hash() == "73ae386fa96621ce"
+    assert CampaignConfig(seed=1).hash() == "1fc1185aa114649a"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "864845d190169ca3"
+    assert fast.hash() == "701d84a59715aa51"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, its
     # deck prediction settings since the deck predictors fly, and the RMS deck limits'
     # settings since those: the default campaign's decks, starts and gusts are unchanged)
-    assert digests == {0: "303b17c7c70ad959", 1: "ca5dc524e4eaeead", 2: "ff8a1304f835214f",
-                       3: "ffba0a91d1bf5190", 17: "594c49c83dde617e"}
+    assert digests == {0: "f00d9f06b5673908", 1: "fb22c74c8ec2c759", 2: "e8a1e5b404b13367",
+                       3: "581222ae93b0ef2d", 17: "9e0622eefafcd8a3"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),

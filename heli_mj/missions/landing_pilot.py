@@ -15,7 +15,10 @@ the deck as the newest prediction has it now, a clearance above it outside the t
 phase), and the hover is raised when the measured pad rises above the highest position it
 was set on (`_raise_hover`). With the cascade's terminal attitude on, the attitude loop follows
 the plan's attitude and rates around t_m (`_terminal_attitude`), optionally only on a deck
-predicted to rotate fast there (`DeckPredictionConfig.terminal_rate_deg_s`)."""
+predicted to rotate fast there (`DeckPredictionConfig.terminal_rate_deg_s`). Past t_m, until
+the skids report weight, the uncertain landing lowers the collective while the skids are
+estimated at the deck (`_let_down_step`) and moves the horizontal reference onto the newest
+nowcast of the pad (`_pad_track`)."""
 
 from __future__ import annotations
 
@@ -30,9 +33,10 @@ from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.estimation.deck.relative import RelativeDeckReadings, planned_deck_state
 from heli_mj.missions.free_flight import TrajectoryPilot
 from heli_mj.missions.landing_config import LandingConfig
+from heli_mj.model.dynamics import rotation
 from heli_mj.model.params import HeliParams
 from heli_mj.model.rotor import reaction_torque
-from heli_mj.model.state import ATTITUDE, POS, VEL
+from heli_mj.model.state import ATTITUDE, EUL, POS, VEL
 from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.sim.observation import Observation
@@ -109,6 +113,13 @@ class LandingPilot(BasePilot):
         self._report = PilotReport()
         self._u_at_touchdown = None
         self._turning: tuple | None = None  # (t_m, the deck rotates fast there: `_deck_turning`)
+        # the let-down (`_let_down_step`): the collective's deficit below the cascade's (N),
+        # and the collective last commanded with it (None: never in use)
+        self._let_down = 0.0
+        self._let_down_T: float | None = None
+        self._pad: list | None = None  # the pad tracking's filter state (`_pad_track`)
+        self._skid_corners = np.array([p for p in cfg.mpc.clearance_points
+                                       if p[2] >= cfg.mpc.skid_offset - 1e-9], dtype=float)
         self.stop_at = np.inf
         self.hover_point = deck_mean(deck) + np.array([0.0, 0.0, -cfg.hover_height])
 
@@ -440,6 +451,7 @@ class LandingPilot(BasePilot):
         n = len(self.attempts)
         self._emit(f"go-around {n}: {reason}")
         self.t_m = None
+        self._let_down = 0.0
         self._committed = None
         self._replan_fails = 0
         self._next_replan = np.inf
@@ -611,6 +623,7 @@ class LandingPilot(BasePilot):
         press = self._press(t)
         if press is not None:
             pos, vel = pos + press[0], vel + press[1]
+        pos, vel, acc = self._pad_track(t, pos, vel, acc)
         if self.guard is not None and self.phase in ("approach", "hover", "touchdown") \
                 and self.deck.ready:
             landing = self.phase == "touchdown"
@@ -620,6 +633,47 @@ class LandingPilot(BasePilot):
                 t, pos, vel, acc, self.deck.state, landing,
                 None if planned is None else (lambda tt: planned_deck_state(planned, tt)))
         return pos, vel, acc
+
+    def _pad_track(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Under uncertainty, after t_m and until weight on skids: the reference moved
+        horizontally by an offset that follows how far the newest nowcast's touchdown point
+        (eq. 6.13's: the pad raised skid_offset along N_pf) is from the plan's deck's, and how
+        fast. Past t_m the plan's reference is its
+        tail on the deck it was planned on, which no replan updates any more; a contact late
+        by seconds would meet the pad where that older prediction had it. The offset is a
+        critically damped second-order filter of that difference (natural frequency
+        1/`pad_track_s`; zero at t_m, the reference continuous), fed its rate as well, so it
+        follows a pad drifting at a steady speed without lag while the nowcast's jumps (a tag
+        reading's correction) reach the attitude only smoothed. Position and velocity offsets
+        only: the filter's acceleration, fed forward, would step the attitude reference at t_m
+        (measured on the sweep's dt_pf = 5.0, contact 14 ms after t_m: v_norm 0.359 -> 0.368
+        with it, 0.360 without). Vertical: unchanged (the press and the deck guard work on the
+        nowcast)."""
+        pc = self.pcfg
+        if (not self.uncertain or pc.pad_track_s <= 0.0 or self.phase != "touchdown"
+                or self.t_m is None or t <= self.t_m or self.plan is None
+                or self.plan.deck is None or not self.deck.ready):
+            self._pad = None
+            return pos, vel, acc
+        if self._pad is None:  # [t, offset, its rate]
+            self._pad = [self.t_m, np.zeros(3), np.zeros(3)]
+        pad = self._pad
+        dt = t - pad[0]
+        if dt > 0.0:
+            off = self.cfg.mpc.skid_offset
+            now, was = self.deck.state(float(t)), planned_deck_state(self.plan.deck, float(t))
+            p_now = now.position + off * now.normal_up
+            p_was = was.position + off * was.normal_up
+            dp = p_now - p_was
+            dv = now.point_velocity(p_now) - was.point_velocity(p_was)
+            dp[2] = dv[2] = 0.0
+            w = 1.0 / pc.pad_track_s
+            a = w * w * (dp - pad[1]) + 2.0 * w * (dv - pad[2])
+            pad[2] = pad[2] + a * dt  # semi-implicit Euler, one step per control tick
+            pad[1] = pad[1] + pad[2] * dt
+            pad[0] = t
+        return pos + pad[1], vel + pad[2], acc
 
     def _feed_relative(self, obs: Observation) -> None:
         """Hand the predictor the pad heights the pilot's altimeter and tag readings give
@@ -679,8 +733,9 @@ class LandingPilot(BasePilot):
             # 7.1 has no after-touchdown; here the collective is ramped down, disc level,
             # tail rotor balancing the reaction torque (no spin on the deck), and with
             # `hold_down` on into negative thrust that holds the skids on the deck
-            if self._u_at_touchdown is None:
-                self._u_at_touchdown = self.cascade.last_T_M
+            if self._u_at_touchdown is None:  # the collective last commanded
+                self._u_at_touchdown = (self.cascade.last_T_M if self._let_down_T is None
+                                        else self._let_down_T)
             T_M = settle_collective(cfg, self._u_at_touchdown, t - self.t_touchdown)
             T_T = reaction_torque(self.params, T_M) / -self.params.x_t
             return np.array([0.0, 0.0, T_M, T_T])
@@ -696,7 +751,41 @@ class LandingPilot(BasePilot):
                 and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
         self._terminal_attitude(t)
-        return self._track.command(obs)
+        return self._let_down_step(t, x, self._track.command(obs))
+
+    def _skid_clearance(self, t: float, x: np.ndarray) -> float:
+        """The lowest skid corner's height (m) above the nowcast deck plane, on the estimate
+        `x` (the corners: the planner's clearance points at the skid bottoms)."""
+        ds = self.deck.state(float(t))
+        R = rotation(x[EUL])  # body FRD -> NED
+        p = np.asarray(x[POS], dtype=float) + self._skid_corners @ R.T
+        return float(np.min((p - ds.position) @ ds.normal_up))
+
+    def _let_down_step(self, t: float, x: np.ndarray, u):
+        """Under uncertainty, past t_m and still without weight on skids: while the lowest skid
+        corner is estimated within `let_down_gap` of the deck, the collective sinks below the
+        cascade's at `let_down_rate` (and the deficit returns to zero at that rate once it is
+        not), the tail rotor moved with the main rotor's reaction torque (sec. 2.2.2). A skid
+        that grazes the deck on its corner with a few N, below the switches' threshold, is
+        so pressed onto it until they report weight, rather than held there by a hovering
+        rotor until the deck moves away (a bounce); the press of the reference alone works
+        only through the cascade's position gain. Returns the inputs to apply."""
+        pc = self.pcfg
+        if (not self.uncertain or pc.let_down_rate <= 0.0 or self.phase != "touchdown"
+                or self.t_m is None or u is None or (t < self.t_m and self._let_down == 0.0)):
+            return u
+        near = t >= self.t_m and self._skid_clearance(t, x) <= pc.let_down_gap
+        step = pc.let_down_rate * self.dt
+        self._let_down = self._let_down + step if near else max(0.0, self._let_down - step)
+        u = np.array(u, dtype=float)
+        T0 = float(u[2])
+        T1 = max(T0 - self._let_down, self.cfg.cascade.T_M_limits[0])
+        u[2] = T1
+        # T_T balances Q_M (sec. 2.2.2): the deficit's change of reaction torque
+        u[3] += (reaction_torque(self.params, T1) - reaction_torque(self.params, T0)) \
+            / -self.params.x_t
+        self._let_down_T = T1
+        return u
 
     def _terminal_attitude(self, t: float) -> None:
         """Around t_m (`terminal_weight`), hand the attitude loop the plan's attitude and
