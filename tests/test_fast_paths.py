@@ -2,7 +2,8 @@
 the planner's one-step QP structure (`constraints.equality_matrix`, `cost_hessian`) against
 scipy's stack of the family builders; the ar deck predictor's compiled spline and sigma
 interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp; its
-prediction cache against the uncached prediction."""
+prediction cache against the uncached prediction; the oracle's lazily sampled deck feed against
+the feed polled at every tick."""
 
 from __future__ import annotations
 
@@ -164,3 +165,81 @@ def test_ar_predict_cache_is_the_uncached_prediction_bit_for_bit():
     warm.update_relative(late[-1].t_valid, 2, float(late[-1].position[2]) + 0.05, 1e-6, 0.0)
     s1 = warm.predict(np.array([late[-1].t_arrival + 0.004]))
     assert s1.position[0, 2] != s0.position[0, 2]
+
+
+# -- the oracle's lazy deck feed against the feed polled at every tick -----------------------
+
+def _feeds(seed: int):
+    from heli_mj.estimation.deck import DeckFeed
+    from heli_mj.estimation.deck.oracle import OraclePredictor
+    from heli_mj.world.deck import SinusoidDeck
+
+    deck = SinusoidDeck(dt_pf=0.3)
+    link = ShipLinkConfig(seed=seed, latency_jitter_s=0.03 * (seed % 2), dropout_rate=0.1,
+                          dropout_burst=2.0 * (seed % 2))
+    lazy = DeckFeed(deck, OraclePredictor(deck), link)
+    eager = DeckFeed(deck, OraclePredictor(deck), link)
+    eager.lazy = False
+    return lazy, eager
+
+
+def _same_feed(a, b) -> None:
+    assert a.n_messages == b.n_messages and a.z_min == b.z_min
+    assert a.predictor.t_valid == b.predictor.t_valid
+    assert (a.latest is None) == (b.latest is None)
+    if a.latest is not None:
+        assert a.latest.t_valid == b.latest.t_valid
+        np.testing.assert_array_equal(a.latest.position, b.latest.position)
+    assert [m.t_valid for m in a.recent] == [m.t_valid for m in b.recent]
+    for u, v in zip(a.recent, b.recent, strict=True):
+        np.testing.assert_array_equal(np.r_[u.position, u.euler, u.velocity, u.omega],
+                                      np.r_[v.position, v.euler, v.velocity, v.omega])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lazy_oracle_feed_is_the_feed_polled_every_tick(seed):
+    """Read at random ticks (and its window widened once), the lazy feed holds what the feed
+    polled after every tick holds: the same messages, newest, window, highest pad and the
+    oracle's time of validity; a tap taken mid-run makes it poll every tick."""
+    from types import SimpleNamespace
+
+    lazy, eager = _feeds(seed)
+    assert lazy.lazy and not eager.lazy
+    rng = np.random.default_rng(seed)
+    sim = SimpleNamespace(t=0.0)
+    lazy.warm_up(0.0)
+    eager.warm_up(0.0)
+    for k in range(1, 3000):
+        sim.t = 0.004 * k
+        lazy.observe_block(sim, None)
+        eager.observe_block(sim, None)
+        if k == 700:
+            lazy.keep_s = eager.keep_s = 5.0
+        if k == 2000 and seed % 2:
+            taps = lazy.tap(sim.t), eager.tap(sim.t)
+            assert not lazy.lazy
+        if rng.random() < 0.01:
+            _same_feed(lazy, eager)
+    _same_feed(lazy, eager)
+    if seed % 2:
+        got = [[m.t_valid for m in tp.poll(sim.t)] for tp in taps]
+        assert got[0] == got[1] and got[0]
+
+
+def test_thesis_landing_with_the_lazy_feed_is_the_eager_ones(monkeypatch):
+    """The thesis landing (oracle, perfect sensing) gives the same verdict, to the bit, with
+    the feed sampled lazily and polled at every tick."""
+    from heli_mj.estimation.deck import feed as feed_mod
+    from heli_mj.missions.landing import fly_sim
+    from heli_mj.missions.presets import preset
+
+    cfg = preset("thesis")
+    r_lazy, _, sim_lazy = fly_sim(cfg)
+    assert sim_lazy.deck_feed.lazy
+    monkeypatch.setattr(feed_mod, "OraclePredictor", type("NotTheOracle", (), {}))
+    r_eager, _, sim_eager = fly_sim(cfg)
+    assert not sim_eager.deck_feed.lazy
+    for r in (r_lazy, r_eager):
+        r.pop("wall_s"), r.pop("qp_wall_s")  # timings
+    assert r_lazy == r_eager
+    _same_feed(sim_lazy.deck_feed, sim_eager.deck_feed)

@@ -7,6 +7,13 @@ step's sensors, so it never makes the loop step one by one). Before the flight,
 `warm_up(t0)` feeds the record from `t0 - observe_s` to t0: the helicopter's "observe" phase
 of thesis 6.2.3, extended by an optional observation before the run (the ship's motion
 reference unit is on before the helicopter arrives).
+
+Fed to the oracle (which reads nothing of a message but its time of validity) and tapped by
+no one, the feed samples the link lazily: after a tick it only notes the loop's time, and the
+messages owed are delivered, by one poll at that time, when anything reads the feed's
+`latest`, `recent`, `z_min`, `n_messages`, `link`, `predictor` or `keep_s` (the link gives
+the same messages however often it is polled; the thesis's perfect sensing with the oracle
+then samples the link only when a pilot or sink looks).
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ import numpy as np
 
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError
+from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckMotion, DeckState
 
@@ -55,14 +63,23 @@ class PredictedDeck:
     itself); `latest` and `recent` the measurements received so far (from a `DeckFeed`)."""
 
     def __init__(self, predictor: DeckPredictor, feed: DeckFeed | None = None):
-        self.predictor = predictor
+        self._predictor = predictor
         self.feed = feed
         truth = getattr(predictor, "deck", None)
         self.is_oracle = predictor.name == "oracle" and truth is not None
+        self._truth = truth if self.is_oracle else None
         self.mean_position = getattr(truth, "mean_position", None) if self.is_oracle else None
 
     @property
+    def predictor(self) -> DeckPredictor:
+        """The predictor, fed every message arrived so far (the feed's, if any)."""
+        return self._predictor if self.feed is None else self.feed.predictor
+
+    @property
     def ready(self) -> bool:
+        # a lazy feed's oracle is ready without messages: none need delivering to say so
+        if self.feed is not None and self.feed.lazy:
+            return self._predictor.ready
         return self.predictor.ready
 
     @property
@@ -70,8 +87,8 @@ class PredictedDeck:
         return self.predictor.t_valid
 
     def state(self, t: float) -> DeckState:
-        if self.is_oracle:
-            return self.predictor.deck.state(float(t))
+        if self._truth is not None:  # the oracle's states are the truth's, whatever it read
+            return self._truth.state(float(t))
         return self.predictor.predict(np.array([float(t)])).state(0)
 
     def states(self, times) -> list[DeckState]:
@@ -88,8 +105,8 @@ class PredictedDeck:
     def forecast(self, times=None) -> DeckMotion:
         """A frozen prediction for a planner: the true deck for the oracle (bit for bit what
         the pilot read before predictors existed), else a `DeckForecast` on `times`."""
-        if self.is_oracle:
-            return self.predictor.deck
+        if self._truth is not None:
+            return self._truth
         t = np.array([], dtype=float) if times is None else np.atleast_1d(
             np.asarray(times, dtype=float))
         if not self.predictor.ready:
@@ -112,7 +129,8 @@ class PredictedDeck:
 
 class DeckFeed:
     """Block observer: polls the ship data link at the loop's clock after each tick and feeds
-    the predictor (see the module docstring)."""
+    the predictor (see the module docstring). `lazy` is True while the polls are deferred to
+    the first reader (the oracle's feed before anything taps it)."""
 
     def __init__(self, deck: DeckMotion, predictor: DeckPredictor,
                  link: ShipLinkConfig | None = None, observe_s: float = 0.0,
@@ -121,33 +139,93 @@ class DeckFeed:
                 and observe_s >= 0):
             raise ConfigError(f"observe_s={observe_s!r} must be a number >= 0 (s)")
         self.link_config = link if link is not None else ShipLinkConfig()
-        self.link = ShipLink(deck, self.link_config, t_start=float(t0) - float(observe_s))
-        self.predictor = predictor
+        self._link = ShipLink(deck, self.link_config, t_start=float(t0) - float(observe_s))
+        self._predictor = predictor
         self.observe_s = float(observe_s)
-        self.latest: ShipLinkMessage | None = None
-        self.recent: deque[ShipLinkMessage] = deque()
-        self.n_messages = 0
-        self.keep_s = RECENT_S  # received messages kept this long (a pilot may ask for more)
-        self.z_min = math.inf  # the highest the pad was measured (NED z is down), m
+        self._latest: ShipLinkMessage | None = None
+        self._recent: deque[ShipLinkMessage] = deque()
+        self._n_messages = 0
+        self._keep_s = RECENT_S  # received messages kept this long (a pilot may ask for more)
+        self._z_min = math.inf  # the highest the pad was measured (NED z is down), m
         self._taps: list[LinkTap] = []
+        # the oracle's predictions read nothing of a message but its time of validity, which
+        # `predictor` brings up to date: its messages may wait for their first reader
+        self.lazy = type(predictor) is OraclePredictor
+        self._t_owed: float | None = None  # lazy: the loop time the link is owed a poll at
+
+    # the feed's state, every message owed delivered first
+    @property
+    def predictor(self) -> DeckPredictor:
+        self._deliver_owed()
+        return self._predictor
+
+    @property
+    def link(self) -> ShipLink:
+        self._deliver_owed()
+        return self._link
+
+    @property
+    def latest(self) -> ShipLinkMessage | None:
+        """The newest message received."""
+        self._deliver_owed()
+        return self._latest
+
+    @property
+    def recent(self) -> deque[ShipLinkMessage]:
+        """The messages received valid within `keep_s` of the newest, oldest first."""
+        self._deliver_owed()
+        return self._recent
+
+    @property
+    def n_messages(self) -> int:
+        self._deliver_owed()
+        return self._n_messages
+
+    @property
+    def z_min(self) -> float:
+        """The highest the pad was measured (NED z is down), m; inf before any message."""
+        self._deliver_owed()
+        return self._z_min
+
+    @property
+    def keep_s(self) -> float:
+        """How long received messages are kept in `recent` (s)."""
+        self._deliver_owed()
+        return self._keep_s
+
+    @keep_s.setter
+    def keep_s(self, value: float) -> None:
+        self._deliver_owed()  # the messages owed are trimmed to the window they arrived under
+        self._keep_s = float(value)
 
     def needs_steps(self, sim, n: int) -> bool:
         return False
 
+    def _deliver_owed(self) -> None:
+        t = self._t_owed
+        if t is not None:
+            self._t_owed = None
+            self._poll(t)
+
     def poll(self, t: float) -> int:
         """Feed the predictor every message that has arrived by t; returns how many."""
-        msgs = self.link.poll(float(t))
+        self._deliver_owed()
+        return self._poll(float(t))
+
+    def _poll(self, t: float) -> int:
+        msgs = self._link.poll(t)
         for m in msgs:
-            self.predictor.update(m)
-            self.recent.append(m)
+            self._predictor.update(m)
+            self._recent.append(m)
         for tap in self._taps:
             tap.pending.extend(m for m in msgs if m.t_valid >= tap.since - 1e-9)
         if msgs:
-            self.z_min = min(self.z_min, min(float(m.position[2]) for m in msgs))
-            self.latest = msgs[-1]
-            self.n_messages += len(msgs)
-            while self.recent and self.recent[0].t_valid < self.latest.t_valid - self.keep_s:
-                self.recent.popleft()
+            self._z_min = min(self._z_min, min(float(m.position[2]) for m in msgs))
+            latest = self._latest = msgs[-1]
+            self._n_messages += len(msgs)
+            recent, horizon = self._recent, latest.t_valid - self._keep_s
+            while recent and recent[0].t_valid < horizon:
+                recent.popleft()
         return len(msgs)
 
     def warm_up(self, t0: float) -> None:
@@ -155,16 +233,22 @@ class DeckFeed:
         self.poll(t0)
 
     def observe_block(self, sim, block) -> None:
-        self.poll(sim.t)
+        if self.lazy:
+            self._t_owed = sim.t  # one poll at the newest time delivers every message owed
+        else:
+            self._poll(sim.t)
 
     def deck(self) -> PredictedDeck:
-        return PredictedDeck(self.predictor, self)
+        return PredictedDeck(self._predictor, self)
 
     def tap(self, since: float = -math.inf) -> LinkTap:
         """A second reader of this same link (e.g. the pilot's observation): the messages the
         feed receives that are valid from `since` on (the observation before the run is the
-        predictor's), not another seeded copy of the link."""
-        tap = LinkTap(self.link.config, since)
+        predictor's), not another seeded copy of the link. A tapped feed polls at every
+        tick."""
+        self._deliver_owed()
+        self.lazy = False
+        tap = LinkTap(self._link.config, since)
         self._taps.append(tap)
         return tap
 
