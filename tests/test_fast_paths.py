@@ -243,3 +243,92 @@ def test_thesis_landing_with_the_lazy_feed_is_the_eager_ones(monkeypatch):
         r.pop("wall_s"), r.pop("qp_wall_s")  # timings
     assert r_lazy == r_eager
     _same_feed(sim_lazy.deck_feed, sim_eager.deck_feed)
+
+
+# -- the judge's compiled watch against its numpy reference ---------------------------------
+
+def _drop(compiled: bool, monkeypatch, control_every: int, h: float, v=(0.0, 0.0, 0.0),
+          euler=(0.0, 0.0, 0.0), deck=None, gear: str = "rigid"):
+    """A rotors-off drop (the judge's own test scenes) watched for 1.5 s after contact."""
+    from heli_mj.sim.loop import BasePilot, Simulation
+    from heli_mj.sim.scene import Scene, SceneConfig
+    from heli_mj.sim.touchdown import TouchdownConfig, TouchdownJudge
+    from heli_mj.world.deck import SinusoidDeck
+
+    class Idle(BasePilot):
+        phase = "idle"
+
+        def command(self, obs):
+            return None
+
+    from heli_mj.sim.gear_config import GearConfig
+
+    monkeypatch.setattr(TouchdownJudge, "compiled_watch", compiled)
+    sc = Scene(config=SceneConfig(gear=GearConfig(mode=gear)))
+    judge = TouchdownJudge(sc, TouchdownConfig(settle_time=1.5))
+    sim = Simulation(sc, deck or SinusoidDeck(scale=0.0), Idle(), observers=[judge],
+                     control_every=control_every)
+    x0 = np.zeros(12)
+    x0[2] = -(h - sc.skid_bottom_z)
+    x0[3:6] = v
+    x0[6:9] = euler
+    sim.init_state(x0)
+    events = []
+    for _ in range(int(round(3.0 / sc.model.opt.timestep / control_every))):
+        if sim.stop_requested:
+            break
+        sim.step()
+        events += [(sim.tick_t, e) for e in sim.tick_events]
+    return judge.result(), events
+
+
+DROPS = {
+    "settle": dict(h=0.02),
+    "heaving deck": dict(h=0.05, deck="heave"),
+    "compliant gear": dict(h=0.05, gear="compliant"),
+    "slide": dict(h=0.01, v=(3.0, 0.0, 0.0)),
+    "tip-over": dict(h=0.02, v=(0.0, 3.0, 0.0)),
+    "bounce": dict(h=1.5),
+    "tail strike": dict(h=0.25, euler=(0.0, 0.6, 0.0)),
+}
+
+
+@pytest.mark.parametrize("control_every", [1, 4, 10])
+@pytest.mark.parametrize("case", list(DROPS))
+def test_judge_compiled_watch_is_the_reference_watch(case, control_every, monkeypatch):
+    """Drops that settle, ride a heaving deck, compress the compliant gear, slide, tip over,
+    bounce and strike the tail: the judge's verdict and events, to the bit, with the compiled
+    watch and with its numpy reference, at ticks of 1, 4 and 10 steps."""
+    from heli_mj.world.deck import SinusoidDeck
+
+    kw = dict(DROPS[case])
+    if kw.get("deck") == "heave":
+        kw["deck"] = SinusoidDeck(amp_position=(0.0, 0.0, 0.3), amp_euler=(0.05, 0.05, 0.0))
+    fast = _drop(True, monkeypatch, control_every, **kw)
+    slow = _drop(False, monkeypatch, control_every, **kw)
+    assert fast == slow
+    assert fast[0]["touched_down"]
+
+
+def test_thesis_and_realistic_landings_with_the_compiled_watch_are_the_references(
+        monkeypatch):
+    """The thesis and realistic presets' landings and the thesis's on the compliant gear:
+    the same verdicts to the bit with the compiled watch and with its numpy reference."""
+    from dataclasses import replace
+
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
+    from heli_mj.sim.gear_config import GearConfig
+    from heli_mj.sim.touchdown import TouchdownJudge
+
+    cfgs = [preset("thesis"), preset("realistic"), replace(preset("thesis"),
+                                                              gear=GearConfig(mode="compliant"))]
+    for cfg in cfgs:
+        got = []
+        for compiled in (True, False):
+            monkeypatch.setattr(TouchdownJudge, "compiled_watch", compiled)
+            r = land(cfg)
+            r.pop("wall_s"), r.pop("qp_wall_s")  # timings
+            got.append(r)
+        assert got[0] == got[1]
+        assert got[0]["touched_down"]

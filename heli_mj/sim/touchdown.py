@@ -64,6 +64,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from heli_mj._jit import njit
 from heli_mj.errors import ConfigError
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, VEL
@@ -108,6 +109,8 @@ class TouchdownJudge:
     """Observer that detects touchdown, measures the sec. 7.1 error parameters and watches
     the helicopter for `settle_time` afterwards. The referee: it reads the truth."""
 
+    compiled_watch = True  # False: every tick of the watch through `_watch_block_reference`
+
     def __init__(self, scene, config: TouchdownConfig | None = None,
                  listeners: Sequence[TouchdownListener] = ()):
         self.scene = scene
@@ -140,6 +143,15 @@ class TouchdownJudge:
         names = self._cols.geom_names
         self._skid_idx = [i for i, g in enumerate(names) if g in SKID_GEOMS]
         self._tail_idx = [i for i, g in enumerate(names) if g in TAIL_GEOMS]
+        # the watch's columns and constants for its compiled common case (`_watch_compiled`)
+        cols = self._cols
+        self._wcols = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in (
+            cols.found, cols.found[self._tail_idx], cols.normal.ravel(), cols.quat,
+            cols.footprint[0:2], cols.gear))
+        self._wconst = np.array([self._skid_depth, self._half_length, self._half_track,
+                                 c.slide_threshold, c.settle_time - c.settle_window])
+        self._wout = np.empty(_W_N)
+        self._wnz = np.empty(0)
         self.reset()
 
     def reset(self) -> None:
@@ -235,7 +247,50 @@ class TouchdownJudge:
 
     def _watch_block(self, sim, blk, start) -> None:
         """Steps start..n-1 of a tick after the first contact, as a per-step judge would see
-        them one by one (the settle stop ends the watch at its step)."""
+        them one by one (the settle stop ends the watch at its step): the compiled common case
+        if it applies, else `_watch_block_reference`."""
+        if not (self.compiled_watch and start == 0 and self.t_touchdown is not None
+                and self._watch_compiled(blk)):
+            self._watch_block_reference(sim, blk, start)
+
+    def _watch_compiled(self, blk) -> bool:
+        """The watch of a whole tick after touchdown in which nothing happens (no settle step,
+        contact at every step, no new tail strike, tip-over or slide, finite sensors), in one
+        compiled pass (`_watch_steps`) giving `_watch_block_reference`'s figures to the bit;
+        False, with nothing changed, when the tick is not such a one."""
+        c = self.config
+        m = blk.n
+        if not self.settled and math.ceil(
+                (self.t_first_contact + c.settle_time - blk.t0) / blk.dt - 1e-6) < m:
+            return False  # the settle step is in this tick
+        if self._wnz.shape[0] < m:
+            self._wnz = np.empty(m)
+        found, tail, normal, quat, fp, gear = self._wcols
+        out = self._wout
+        _watch_steps(blk.sensordata, m, blk.t0, blk.dt, self.t_first_contact, found, tail,
+                     normal, quat, fp, gear, self._r0_deck, self._wconst, self.tail_strike,
+                     self.tipped_over, self.slide, self._wnz, out)
+        if out[_W_RARE]:
+            return False
+        self.normal_force = float(out[_W_F_LAST])
+        self.max_normal_force = max(self.max_normal_force, float(out[_W_F_MAX]))
+        if len(gear):
+            self.max_gear_deflection = max(self.max_gear_deflection, float(out[_W_GEAR]))
+        # tilt off N_pf from its cosine, clipped in the kernel (see `_watch`)
+        tilt = np.degrees(np.arccos(self._wnz[:m]))
+        self.max_tilt_deg = max(self.max_tilt_deg, float(tilt.max()))
+        self.slide_distance = max(self.slide_distance, float(out[_W_SLIDE]))
+        n_w = int(out[_W_N_WINDOW])
+        if n_w:
+            self._f_sum += float(out[_W_F_WINDOW])
+            self._f_n += n_w
+        self._t_last_contact = float(out[_W_T_LAST])
+        self._airborne = False
+        return True
+
+    def _watch_block_reference(self, sim, blk, start) -> None:
+        """`_watch_block` in numpy, every case (the readable form of the compiled common
+        case; a test pins both)."""
         c = self.config
         ix = self._ix
         t0 = blk.t0 + start * blk.dt
@@ -430,3 +485,127 @@ class TouchdownJudge:
                 and not (self.tail_strike or self.tipped_over or self.slide or self.crash)
             ),
         }
+
+
+# `_watch_steps`'s results
+_W_RARE, _W_F_LAST, _W_F_MAX, _W_GEAR, _W_SLIDE, _W_F_WINDOW, _W_N_WINDOW, _W_T_LAST = range(8)
+_W_N = 8
+_PW_BLOCK = 128  # numpy's pairwise-summation block
+
+
+@njit(cache=True)
+def _pairwise_sum(a, n):
+    """numpy's `add.reduce` of a[0:n] (n <= 128), in its order: eight running sums combined
+    pairwise, the rest added one by one; under eight, one running sum from 0.0."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    stop = n - n % 8
+    while i < stop:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _watch_steps(sd, m, t0, dt, t_first, found, tail, normal, quat, fp, gear, r0, const,
+                 tail_struck, tipped, slid, nz_out, out):
+    """The judge's watch over the m steps of `sd` when nothing happens in them (see
+    `TouchdownJudge._watch_compiled`), with `_watch_block_reference`'s operations in its
+    order: the normal force per step (numpy's summation order), its last and peak values,
+    the peak gear compression, cos(tilt) clipped to [-1, 1] (into nz_out), the peak slide
+    distance, the settle window's force sum and step count, and the last step's time.
+    out[_W_RARE] = 1 when something happens (a step without contact, a new tail strike,
+    tip-over or slide, a non-finite sensor, more normal columns than a pairwise block): the
+    caller then takes the reference path."""
+    depth, half_length, half_track, slide_threshold, w_from = (const[0], const[1], const[2],
+                                                               const[3], const[4])
+    out[_W_RARE] = 0.0
+    nn = normal.shape[0]
+    if nn > _PW_BLOCK or m > _PW_BLOCK:
+        out[_W_RARE] = 1.0
+        return
+    frow = np.empty(nn)
+    fwin = np.empty(m)
+    f_max = -np.inf
+    f = 0.0
+    g_max = -np.inf
+    slide = -np.inf
+    n_w = 0
+    tj = t0
+    for j in range(m):
+        contact = False
+        for c in found:
+            if sd[j, c] > 0.0:
+                contact = True
+        if not contact:
+            out[_W_RARE] = 1.0
+            return
+        if not tail_struck:
+            for c in tail:
+                if sd[j, c] > 0.0:
+                    out[_W_RARE] = 1.0
+                    return
+        for i in range(nn):
+            v = sd[j, normal[i]]
+            if not math.isfinite(v):
+                out[_W_RARE] = 1.0
+                return
+            frow[i] = v
+        f = _pairwise_sum(frow, nn)
+        if f > f_max:
+            f_max = f
+        for c in gear:
+            v = sd[j, c]
+            if not math.isfinite(v):
+                out[_W_RARE] = 1.0
+                return
+            if v > g_max:
+                g_max = v
+        w, qx, qy, qz = sd[j, quat[0]], sd[j, quat[1]], sd[j, quat[2]], sd[j, quat[3]]
+        nx = 2.0 * (qx * qz - w * qy)
+        ny = 2.0 * (qy * qz + w * qx)
+        nz = 1.0 - 2.0 * (qx * qx + qy * qy)
+        if not (math.isfinite(nx) and math.isfinite(ny) and math.isfinite(nz)):
+            out[_W_RARE] = 1.0
+            return
+        nz_out[j] = min(max(nz, -1.0), 1.0)
+        if not tipped:
+            k = depth / max(nz, 1e-12)
+            if nz <= 0.0 or abs(k * nx) > half_length or abs(k * ny) > half_track:
+                out[_W_RARE] = 1.0
+                return
+        dx = sd[j, fp[0]] - r0[0]
+        dy = sd[j, fp[1]] - r0[1]
+        d = math.hypot(dx, dy)
+        if not math.isfinite(d) or (not slid and d > slide_threshold):
+            out[_W_RARE] = 1.0
+            return
+        if d > slide:
+            slide = d
+        tj = t0 + dt * j
+        if tj - t_first >= w_from:
+            fwin[n_w] = f
+            n_w += 1
+    out[_W_F_LAST] = f
+    out[_W_F_MAX] = f_max
+    out[_W_GEAR] = g_max
+    out[_W_SLIDE] = slide
+    out[_W_F_WINDOW] = _pairwise_sum(fwin, n_w)
+    out[_W_N_WINDOW] = n_w
+    out[_W_T_LAST] = tj
