@@ -201,7 +201,7 @@ def fly_sim(
             dt_pf=cfg.dt_pf,
             start=list(cfg.start),
             t_m=pilot.t_m,
-            predictor=run.feed.predictor.name,
+            predictor=run.feed.predictor_name,
             attempts=[dict(a) for a in pilot.attempts],
             t_end=sim.t,
             stop_reason=sim.stop_reason,

@@ -160,6 +160,11 @@ class DeckFeed:
         return self._predictor
 
     @property
+    def predictor_name(self) -> str:
+        """The predictor's name (a reader that needs no message: none are delivered)."""
+        return self._predictor.name
+
+    @property
     def link(self) -> ShipLink:
         self._deliver_owed()
         return self._link
