@@ -272,6 +272,11 @@ class Simulation:
         self._compiled = all(getattr(cls, f) is getattr(Scene, f)
                              for f in ("prescribe_deck", "heli_state", "apply_rotor"))
         self._kc, self._ctrl_adr = _kernels.TickConstants.of(scene)
+        # MjData's arrays as views made once (each attribute read makes a new view; the
+        # buffers never move)
+        d = scene.data
+        self._qpos, self._qvel, self._xfrc = d.qpos, d.qvel, d.xfrc_applied
+        self._ctrl_now, self._sensordata = d.ctrl, d.sensordata
 
     @property
     def t(self) -> float:
@@ -303,11 +308,10 @@ class Simulation:
         """`Scene.prescribe_deck(ds)` then `Scene.heli_state()`, in one compiled call."""
         sc = self.scene
         if self._compiled:
-            d = sc.data
             x = np.empty(12)
             _kernels.deck_and_state(ds.position, ds.euler, ds.velocity, ds.euler_rate,
-                                    ds.acceleration, ds.euler_acc, d.qpos, d.qvel,
-                                    d.xfrc_applied, self._kc, x)
+                                    ds.acceleration, ds.euler_acc, self._qpos, self._qvel,
+                                    self._xfrc, self._kc, x)
             return x
         sc.prescribe_deck(ds)
         return sc.heli_state()
@@ -320,7 +324,7 @@ class Simulation:
             return
         self.u = u = np.asarray(u, dtype=float)
         if self._compiled and u.shape == (4,):
-            _kernels.rotor_ctrl(u, self.scene.data.ctrl, self._ctrl_adr, self._kc)
+            _kernels.rotor_ctrl(u, self._ctrl_now, self._ctrl_adr, self._kc)
         else:
             self.scene.apply_rotor(u)
 
@@ -336,7 +340,7 @@ class Simulation:
         ds = self.deck.state(t)
         x = self._tick_in(ds)  # deck pose and velocity at the tick, feed-forward, state
         if self.perception is None:  # the truth: skids in contact at the last physics step
-            sd = d.sensordata
+            sd = self._sensordata
             loaded = False
             for c in self._skid_found:
                 if sd[c] > 0.0:
@@ -384,7 +388,7 @@ class Simulation:
                 if need is None or need(self, n):
                     steps = True
                     break
-        self._advance(n, steps)
+        self._advance(n, steps, t)
         self.k += n
         blk = self._block
         for ob in self._block_obs:
@@ -408,13 +412,14 @@ class Simulation:
             self._deliver(rec, special or bool(rec.events))
         return rec
 
-    def _advance(self, n: int, steps: bool = True) -> None:
+    def _advance(self, n: int, steps: bool = True, t0: float | None = None) -> None:
         """n physics steps with the inputs now in MjData, in C: `mujoco.rollout`, keeping
         every step's sensors for the block observers, or (`steps` False: no observer needs
-        them) `mj_step(nstep=n)`."""
+        them) `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it."""
         sc = self.scene
         m, d = sc.model, sc.data
-        t0 = float(d.time)
+        if t0 is None:
+            t0 = float(d.time)
         if self._sd is None or n < 1 or not steps:
             if n > 0:
                 mujoco.mj_step(m, d, nstep=n)

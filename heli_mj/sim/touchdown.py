@@ -140,6 +140,7 @@ class TouchdownJudge:
         self._clear_ix = np.ascontiguousarray(self._clear, dtype=np.int64)
         self._clear_margin_a = np.array(self._clear_margin)
         self._dt = scene.timestep
+        self._sensordata = scene.data.sensordata  # a view made once (MjData's never moves)
         names = self._cols.geom_names
         self._skid_idx = [i for i, g in enumerate(names) if g in SKID_GEOMS]
         self._tail_idx = [i for i, g in enumerate(names) if g in TAIL_GEOMS]
@@ -192,7 +193,7 @@ class TouchdownJudge:
         if self.t_first_contact is not None:
             return not (self.settled and self.config.stop_when_settled)
         ds = sim._tick_ds
-        return _kernels.may_reach_deck(self.scene.data.sensordata, self._clear_ix,
+        return _kernels.may_reach_deck(self._sensordata, self._clear_ix,
                                        self._clear_margin_a, sim.tick_x, ds.velocity,
                                        ds.euler_rate, _HELI_REACH, _DECK_REACH, n, self._dt)
 

@@ -93,27 +93,23 @@ class SinusoidDeck:
     scale: float = 1.0
     mean_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
-    # arrays computed once per deck (not dataclass fields, so asdict and the config round
-    # trip see only the configuration)
+    # eq. 6.1's constants in one array, computed once per deck (not a dataclass field, so
+    # asdict and the config round trip see only the configuration): dt_pf, w, A_s (3),
+    # A_Theta (3), mean (3)
     @cached_property
-    def _As(self) -> np.ndarray:
-        return self.scale * np.asarray(self.amp_position, dtype=float)
-
-    @cached_property
-    def _Ae(self) -> np.ndarray:
-        return self.scale * np.asarray(self.amp_euler, dtype=float)
-
-    @cached_property
-    def _mean(self) -> np.ndarray:
-        return np.asarray(self.mean_position, dtype=float)
+    def _eq61(self) -> np.ndarray:
+        return np.concatenate([[float(self.dt_pf), float(self.omega)],
+                               self.scale * np.asarray(self.amp_position, dtype=float),
+                               self.scale * np.asarray(self.amp_euler, dtype=float),
+                               np.asarray(self.mean_position, dtype=float)])
 
     def state(self, t: float) -> DeckState:
         # eq. 6.1 and its derivatives in one compiled call; the rows of its (6, 3) result
         # are the state's arrays
-        P = _sinusoid_rows(float(t), float(self.dt_pf), float(self.omega), self._As, self._Ae,
-                           self._mean)
+        t = float(t)
+        P = _sinusoid_rows(t, self._eq61)
         ds = _new(DeckState)  # a frozen dataclass, filled without its per-field __init__
-        ds.__dict__.update(t=float(t), position=P[0], euler=P[1], velocity=P[2],
+        ds.__dict__.update(t=t, position=P[0], euler=P[1], velocity=P[2],
                            euler_rate=P[3], acceleration=P[4], euler_acc=P[5])
         return ds
 
@@ -125,19 +121,22 @@ _new = object.__new__
 
 
 @njit(cache=True)
-def _sinusoid_rows(t, dt_pf, w, As, Ae, mean):
-    """Eq. 6.1 at t: rows position, Euler angles, their first and second derivatives,
-    with the operations of the array form mean + A_s sin, A_s (w cos), A_s (-w w sin)."""
-    ph = w * (t - dt_pf)
+def _sinusoid_rows(t, p):
+    """Eq. 6.1 at t from `SinusoidDeck._eq61` p = (dt_pf, w, A_s, A_Theta, mean): rows
+    position, Euler angles, their first and second derivatives, with the operations of the
+    array form mean + A_s sin, A_s (w cos), A_s (-w w sin)."""
+    w = p[1]
+    ph = w * (t - p[0])
     s, c = math.sin(ph), math.cos(ph)
     wc = w * c
     aa = -w * w * s
     out = np.empty((6, 3))
     for i in range(3):
-        out[0, i] = mean[i] + As[i] * s
-        out[1, i] = Ae[i] * s
-        out[2, i] = As[i] * wc
-        out[3, i] = Ae[i] * wc
-        out[4, i] = As[i] * aa
-        out[5, i] = Ae[i] * aa
+        As, Ae = p[2 + i], p[5 + i]
+        out[0, i] = p[8 + i] + As * s
+        out[1, i] = Ae * s
+        out[2, i] = As * wc
+        out[3, i] = Ae * wc
+        out[4, i] = As * aa
+        out[5, i] = Ae * aa
     return out
