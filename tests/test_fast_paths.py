@@ -3,7 +3,8 @@ the planner's one-step QP structure (`constraints.equality_matrix`, `cost_hessia
 scipy's stack of the family builders; the ar deck predictor's compiled spline and sigma
 interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp; its
 prediction cache against the uncached prediction; the oracle's lazily sampled deck feed against
-the feed polled at every tick."""
+the feed polled at every tick; the touchdown judge's compiled watch against its numpy reference;
+the loop's watched tick one `mj_step` call a step against `mujoco.rollout`."""
 
 from __future__ import annotations
 
@@ -329,6 +330,76 @@ def test_thesis_and_realistic_landings_with_the_compiled_watch_are_the_reference
         for compiled in (True, False):
             monkeypatch.setattr(TouchdownJudge, "compiled_watch", compiled)
             r = land(cfg)
+            r.pop("wall_s"), r.pop("qp_wall_s")  # timings
+            got.append(r)
+        assert got[0] == got[1]
+        assert got[0]["touched_down"]
+
+
+# -- the loop's watched tick one mj_step call a step against mujoco.rollout -----------------
+
+@pytest.mark.parametrize("control_every", [1, 4, 7])
+def test_stepwise_tick_is_the_rollout_bit_for_bit(control_every):
+    """A drop onto the heaving deck, through the air, the first contact and the bounces and
+    sliding after it: every watched tick run one `mj_step` call a step leaves the same
+    sensors per step, state and warm start as `mujoco.rollout` from the same start."""
+    import mujoco
+
+    from heli_mj.sim.loop import BasePilot, Simulation
+    from heli_mj.sim.scene import Scene
+    from heli_mj.world.deck import SinusoidDeck
+
+    class Idle(BasePilot):
+        phase = "idle"
+
+        def command(self, obs):
+            return None
+
+    class EveryStep:  # a block observer without needs_steps: every tick is watched
+        def observe_block(self, sim, blk):
+            pass
+
+    sc = Scene()
+    m, d = sc.model, sc.data
+    sim = Simulation(sc, SinusoidDeck(amp_position=(0.0, 0.0, 0.3)), Idle(),
+                     observers=[EveryStep()], control_every=control_every)
+    x0 = np.zeros(12)
+    x0[2] = -(0.3 - sc.skid_bottom_z)
+    x0[3:6] = (1.5, 0.5, 0.0)
+    sim.init_state(x0)
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    size = mujoco.mj_stateSize(m, full)
+    contacts = 0
+    for _ in range(int(1.5 / sc.timestep / control_every)):
+        s0, w0 = np.empty(size), d.qacc_warmstart.copy()
+        mujoco.mj_getState(m, d, s0, full)
+        ends = []
+        for stepwise in (True, False):
+            mujoco.mj_setState(m, d, s0, full)
+            d.qacc_warmstart[:] = w0
+            sim.stepwise = stepwise
+            sim.step()
+            s1 = np.empty(size)
+            mujoco.mj_getState(m, d, s1, full)
+            ends.append((s1, d.qacc_warmstart.copy(), sim._block.sensordata.copy()))
+        for a, b in zip(ends[0], ends[1], strict=True):
+            assert a.tobytes() == b.tobytes()
+        contacts += bool(ends[0][2][:, sc.sensors.found_ix].any())
+    assert contacts > 10
+
+
+def test_preset_landings_stepwise_are_the_rollouts(monkeypatch):
+    """The thesis and realistic presets' landings: the same verdicts to the bit with the
+    watched ticks run one mj_step call a step and through `mujoco.rollout`."""
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
+    from heli_mj.sim.loop import Simulation
+
+    for name in ("thesis", "realistic"):
+        got = []
+        for stepwise in (True, False):
+            monkeypatch.setattr(Simulation, "stepwise", stepwise)
+            r = land(preset(name))
             r.pop("wall_s"), r.pop("qp_wall_s")  # timings
             got.append(r)
         assert got[0] == got[1]

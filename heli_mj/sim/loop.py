@@ -4,8 +4,8 @@ One call of `Simulation.step` is one control tick of `control_every` physics ste
 
     deck motion -> state (thesis frame) -> observation (the truth, or the onboard perception's
     estimate and sensor readings) -> pilot (planner + cascade) -> rotor wrench ->
-    actuator ctrl -> the tick's physics steps in MuJoCo's C code (`mujoco.rollout`, which
-    returns every substep's sensors) -> touchdown judge (contact sensors of every substep)
+    actuator ctrl -> the tick's physics steps in MuJoCo's C code (every substep's sensors
+    kept when an observer needs them) -> touchdown judge (contact sensors of every substep)
     -> sinks (a record only when one is due)
 
 Between ticks the inputs are held (zero-order hold) and the deck, whose pose and velocity
@@ -204,6 +204,11 @@ class Simulation:
     """The loop. `control_every` physics steps per control tick (1: the controller runs at
     every physics step); the physics timestep is the scene's."""
 
+    # a tick whose steps are watched runs them one `mj_step` call each (for the few steps of
+    # a tick cheaper than the rollout, which sets the state and the inputs again at every
+    # step); False: through `mujoco.rollout`, the reference
+    stepwise = True
+
     def __init__(
         self,
         scene: Scene,
@@ -277,6 +282,7 @@ class Simulation:
         d = scene.data
         self._qpos, self._qvel, self._xfrc = d.qpos, d.qvel, d.xfrc_applied
         self._ctrl_now, self._sensordata = d.ctrl, d.sensordata
+        self._warm_now = d.qacc_warmstart
 
     @property
     def t(self) -> float:
@@ -378,7 +384,7 @@ class Simulation:
             dq = d.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy()
             poses = (hq[0:3], hq[3:7], dq[0:3], dq[3:7])
         self._tick_ds = ds
-        # the tick's steps one by one (rollout) if a record may be built now (its contact
+        # the tick's steps one by one if a record may be built now (its contact
         # forces are the first step's sensors) or a block observer needs them
         steps = listen and (bool(self._rec_obs) or bool(self._pending_events)
                             or self._plan is not None or self.pilot.phase != self._last_phase
@@ -413,9 +419,10 @@ class Simulation:
         return rec
 
     def _advance(self, n: int, steps: bool = True, t0: float | None = None) -> None:
-        """n physics steps with the inputs now in MjData, in C: `mujoco.rollout`, keeping
-        every step's sensors for the block observers, or (`steps` False: no observer needs
-        them) `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it."""
+        """n physics steps with the inputs now in MjData: one `mj_step` call each, keeping
+        every step's sensors for the block observers (`stepwise` False: one `mujoco.rollout`
+        call, the same bits), or (`steps` False: no observer needs them) one
+        `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it."""
         sc = self.scene
         m, d = sc.model, sc.data
         if t0 is None:
@@ -426,20 +433,29 @@ class Simulation:
             blk = self._block = self._no_rows
             blk.t0 = t0
             return
-        if n > self._ctrl.shape[1]:
+        if n > self._sd.shape[1]:
             self._ctrl = np.empty((1, n, self._cvec.size))
             self._sd = np.empty((1, n, m.nsensordata))
+        # the tick's start, for `replay_to`
         mujoco.mj_getState(m, d, self._state0[0], _FULL)
-        np.copyto(self._warm0[0], d.qacc_warmstart)
+        np.copyto(self._warm0[0], self._warm_now)
         mujoco.mj_getState(m, d, self._cvec, _CONTROL_SPEC)
-        full = n == self._ctrl.shape[1]
-        ctrl = self._ctrl if full else self._ctrl[:, :n]
-        ctrl[0] = self._cvec  # inputs held over the tick
+        full = n == self._sd.shape[1]
         sd = self._sd if full else self._sd[:, :n]
-        # the pool-less rollout (nthread=0) with its argument checks skipped: the buffers are
-        # ours, shaped once
-        self._rollout.rollout_.rollout(self._models, self._datas, n, _CONTROL_SPEC,
-                                       self._state0, self._warm0, ctrl, None, sd, None)
+        if self.stepwise:
+            # mj_step leaves in sensordata the sensors it computed for the state before it:
+            # row j is step j's, as `mujoco.rollout` records them (the inputs stay in MjData)
+            rows, now, step = sd[0], self._sensordata, mujoco.mj_step
+            for j in range(n):
+                step(m, d)
+                rows[j] = now
+        else:
+            ctrl = self._ctrl if full else self._ctrl[:, :n]
+            ctrl[0] = self._cvec  # inputs held over the tick
+            # the pool-less rollout (nthread=0) with its argument checks skipped: the buffers
+            # are ours, shaped once
+            self._rollout.rollout_.rollout(self._models, self._datas, n, _CONTROL_SPEC,
+                                           self._state0, self._warm0, ctrl, None, sd, None)
         if abs(d.time - t0 - n * sc.timestep) > 0.5 * sc.timestep:
             warned = [mujoco.mjtWarning(i).name for i in range(len(d.warning))
                       if d.warning[i].number]

@@ -107,7 +107,8 @@ class SinusoidDeck:
         # eq. 6.1 and its derivatives in one compiled call; the rows of its (6, 3) result
         # are the state's arrays
         t = float(t)
-        P = _sinusoid_rows(t, self._eq61)
+        P = _empty((6, 3))
+        _sinusoid_rows(t, self._eq61, P)
         ds = _new(DeckState)  # a frozen dataclass, filled without its per-field __init__
         ds.__dict__.update(t=t, position=P[0], euler=P[1], velocity=P[2],
                            euler_rate=P[3], acceleration=P[4], euler_acc=P[5])
@@ -118,19 +119,19 @@ class SinusoidDeck:
 
 
 _new = object.__new__
+_empty = np.empty
 
 
 @njit(cache=True)
-def _sinusoid_rows(t, p):
-    """Eq. 6.1 at t from `SinusoidDeck._eq61` p = (dt_pf, w, A_s, A_Theta, mean): rows
-    position, Euler angles, their first and second derivatives, with the operations of the
-    array form mean + A_s sin, A_s (w cos), A_s (-w w sin)."""
+def _sinusoid_rows(t, p, out):
+    """Eq. 6.1 at t from `SinusoidDeck._eq61` p = (dt_pf, w, A_s, A_Theta, mean), into the
+    (6, 3) `out`: rows position, Euler angles, their first and second derivatives, with the
+    operations of the array form mean + A_s sin, A_s (w cos), A_s (-w w sin)."""
     w = p[1]
     ph = w * (t - p[0])
     s, c = math.sin(ph), math.cos(ph)
     wc = w * c
     aa = -w * w * s
-    out = np.empty((6, 3))
     for i in range(3):
         As, Ae = p[2 + i], p[5 + i]
         out[0, i] = p[8 + i] + As * s
@@ -139,4 +140,3 @@ def _sinusoid_rows(t, p):
         out[3, i] = Ae * wc
         out[4, i] = As * aa
         out[5, i] = Ae * aa
-    return out
