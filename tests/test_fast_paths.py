@@ -237,7 +237,8 @@ def test_thesis_landing_with_the_lazy_feed_is_the_eager_ones(monkeypatch):
     cfg = preset("thesis")
     r_lazy, _, sim_lazy = fly_sim(cfg)
     assert sim_lazy.deck_feed.lazy
-    assert sim_lazy.deck_feed._link.sent == 0  # nothing read the link: nothing was sampled
+    # nothing read the feed during the run: only the warm-up's sample at t = 0 was taken
+    assert sim_lazy.deck_feed._link.sent == 1 and sim_lazy.deck_feed._t_owed == r_lazy["t_end"]
     monkeypatch.setattr(feed_mod, "OraclePredictor", type("NotTheOracle", (), {}))
     r_eager, _, sim_eager = fly_sim(cfg)
     assert not sim_eager.deck_feed.lazy

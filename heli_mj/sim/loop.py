@@ -40,6 +40,7 @@ _ZERO3.flags.writeable = False
 _ZERO4 = np.zeros(4)
 _ZERO4.flags.writeable = False
 _NO_ROWS = np.empty((0, 0))
+_F64 = np.dtype(float)
 
 
 @dataclass
@@ -279,14 +280,14 @@ class Simulation:
         self._kc, self._ctrl_adr = _kernels.TickConstants.of(scene)
         # MjData's arrays as views made once (each attribute read makes a new view; the
         # buffers never move)
-        d = scene.data
+        d = self._data = scene.data
         self._qpos, self._qvel, self._xfrc = d.qpos, d.qvel, d.xfrc_applied
         self._ctrl_now, self._sensordata = d.ctrl, d.sensordata
         self._warm_now = d.qacc_warmstart
 
     @property
     def t(self) -> float:
-        return float(self.scene.data.time)
+        return float(self._data.time)
 
     def emit(self, event: str) -> None:
         """An event for the logs (used by observers such as the touchdown judge)."""
@@ -328,7 +329,9 @@ class Simulation:
             self.u = _ZERO4
             self.scene.apply_rotor(None)
             return
-        self.u = u = np.asarray(u, dtype=float)
+        if u.__class__ is not np.ndarray or u.dtype is not _F64:  # else asarray returns u
+            u = np.asarray(u, dtype=float)
+        self.u = u
         if self._compiled and u.shape == (4,):
             _kernels.rotor_ctrl(u, self._ctrl_now, self._ctrl_adr, self._kc)
         else:
