@@ -532,8 +532,8 @@ def _watch_steps(sd, m, t0, dt, t_first, found, tail, normal, quat, fp, gear, r0
     the peak gear compression, cos(tilt) clipped to [-1, 1] (into nz_out), the peak slide
     distance, the settle window's force sum and step count, and the last step's time.
     out[_W_RARE] = 1 when something happens (a step without contact, a new tail strike,
-    tip-over or slide, a non-finite sensor, more normal columns than a pairwise block): the
-    caller then takes the reference path."""
+    tip-over or slide, a non-finite sensor, more normal columns or steps than numpy sums in
+    one pairwise block): the caller then takes the reference path."""
     depth, half_length, half_track, slide_threshold, w_from = (const[0], const[1], const[2],
                                                                const[3], const[4])
     out[_W_RARE] = 0.0
