@@ -12,8 +12,8 @@ Fed to the oracle (which reads nothing of a message but its time of validity) an
 no one, the feed samples the link lazily: after a tick it only notes the loop's time, and the
 messages owed are delivered, by one poll at that time, when anything reads the feed's
 `latest`, `recent`, `z_min`, `n_messages`, `link`, `predictor` or `keep_s` (the link gives
-the same messages however often it is polled; the thesis's perfect sensing with the oracle
-then samples the link only when a pilot or sink looks).
+the same messages however often it is polled; a thesis landing, perfect sensing and the
+oracle, then samples no message after the warm-up unless a pilot or sink reads one).
 """
 
 from __future__ import annotations
@@ -191,6 +191,11 @@ class DeckFeed:
         """The highest the pad was measured (NED z is down), m; inf before any message."""
         self._deliver_owed()
         return self._z_min
+
+    @z_min.setter
+    def z_min(self, value: float) -> None:
+        self._deliver_owed()  # the messages owed were measured before the value set
+        self._z_min = float(value)
 
     @property
     def keep_s(self) -> float:
