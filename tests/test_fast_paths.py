@@ -2,7 +2,9 @@
 the planner's one-step QP structure (`constraints.equality_matrix`, `cost_hessian`) against
 scipy's stack of the family builders; the ar deck predictor's compiled spline and sigma
 interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp; its
-prediction cache against the uncached prediction."""
+prediction cache against the uncached prediction; the oracle's lazily sampled deck feed against
+the feed polled at every tick; the touchdown judge's compiled watch against its numpy reference;
+the loop's watched tick one `mj_step` call a step against `mujoco.rollout`."""
 
 from __future__ import annotations
 
@@ -164,3 +166,242 @@ def test_ar_predict_cache_is_the_uncached_prediction_bit_for_bit():
     warm.update_relative(late[-1].t_valid, 2, float(late[-1].position[2]) + 0.05, 1e-6, 0.0)
     s1 = warm.predict(np.array([late[-1].t_arrival + 0.004]))
     assert s1.position[0, 2] != s0.position[0, 2]
+
+
+# -- the oracle's lazy deck feed against the feed polled at every tick -----------------------
+
+def _feeds(seed: int):
+    from heli_mj.estimation.deck import DeckFeed
+    from heli_mj.estimation.deck.oracle import OraclePredictor
+    from heli_mj.world.deck import SinusoidDeck
+
+    deck = SinusoidDeck(dt_pf=0.3)
+    link = ShipLinkConfig(seed=seed, latency_jitter_s=0.03 * (seed % 2), dropout_rate=0.1,
+                          dropout_burst=2.0 * (seed % 2))
+    lazy = DeckFeed(deck, OraclePredictor(deck), link)
+    eager = DeckFeed(deck, OraclePredictor(deck), link)
+    eager.lazy = False
+    return lazy, eager
+
+
+def _same_feed(a, b) -> None:
+    assert a.n_messages == b.n_messages and a.z_min == b.z_min
+    assert a.predictor.t_valid == b.predictor.t_valid
+    assert (a.latest is None) == (b.latest is None)
+    if a.latest is not None:
+        assert a.latest.t_valid == b.latest.t_valid
+        np.testing.assert_array_equal(a.latest.position, b.latest.position)
+    assert [m.t_valid for m in a.recent] == [m.t_valid for m in b.recent]
+    for u, v in zip(a.recent, b.recent, strict=True):
+        np.testing.assert_array_equal(np.r_[u.position, u.euler, u.velocity, u.omega],
+                                      np.r_[v.position, v.euler, v.velocity, v.omega])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lazy_oracle_feed_is_the_feed_polled_every_tick(seed):
+    """Read at random ticks (and its window widened once), the lazy feed holds what the feed
+    polled after every tick holds: the same messages, newest, window, highest pad and the
+    oracle's time of validity; a tap taken mid-run makes it poll every tick."""
+    from types import SimpleNamespace
+
+    lazy, eager = _feeds(seed)
+    assert lazy.lazy and not eager.lazy
+    rng = np.random.default_rng(seed)
+    sim = SimpleNamespace(t=0.0)
+    lazy.warm_up(0.0)
+    eager.warm_up(0.0)
+    for k in range(1, 3000):
+        sim.t = 0.004 * k
+        lazy.observe_block(sim, None)
+        eager.observe_block(sim, None)
+        if k == 700:
+            lazy.keep_s = eager.keep_s = 5.0
+        if k == 2000 and seed % 2:
+            taps = lazy.tap(sim.t), eager.tap(sim.t)
+            assert not lazy.lazy
+        if rng.random() < 0.01:
+            _same_feed(lazy, eager)
+    _same_feed(lazy, eager)
+    if seed % 2:
+        got = [[m.t_valid for m in tp.poll(sim.t)] for tp in taps]
+        assert got[0] == got[1] and got[0]
+
+
+def test_thesis_landing_with_the_lazy_feed_is_the_eager_ones(monkeypatch):
+    """The thesis landing (oracle, perfect sensing) gives the same verdict, to the bit, with
+    the feed sampled lazily and polled at every tick."""
+    from heli_mj.estimation.deck import feed as feed_mod
+    from heli_mj.missions.landing import fly_sim
+    from heli_mj.missions.presets import preset
+
+    cfg = preset("thesis")
+    r_lazy, _, sim_lazy = fly_sim(cfg)
+    assert sim_lazy.deck_feed.lazy
+    # nothing read the feed during the run: only the warm-up's sample at t = 0 was taken
+    assert sim_lazy.deck_feed._link.sent == 1 and sim_lazy.deck_feed._t_owed == r_lazy["t_end"]
+    monkeypatch.setattr(feed_mod, "OraclePredictor", type("NotTheOracle", (), {}))
+    r_eager, _, sim_eager = fly_sim(cfg)
+    assert not sim_eager.deck_feed.lazy
+    for r in (r_lazy, r_eager):
+        r.pop("wall_s"), r.pop("qp_wall_s")  # timings
+    assert r_lazy == r_eager
+    _same_feed(sim_lazy.deck_feed, sim_eager.deck_feed)
+
+
+# -- the judge's compiled watch against its numpy reference ---------------------------------
+
+def _drop(compiled: bool, monkeypatch, control_every: int, h: float, v=(0.0, 0.0, 0.0),
+          euler=(0.0, 0.0, 0.0), deck=None, gear: str = "rigid"):
+    """A rotors-off drop (the judge's own test scenes) watched for 1.5 s after contact."""
+    from heli_mj.sim.loop import BasePilot, Simulation
+    from heli_mj.sim.scene import Scene, SceneConfig
+    from heli_mj.sim.touchdown import TouchdownConfig, TouchdownJudge
+    from heli_mj.world.deck import SinusoidDeck
+
+    class Idle(BasePilot):
+        phase = "idle"
+
+        def command(self, obs):
+            return None
+
+    from heli_mj.sim.gear_config import GearConfig
+
+    monkeypatch.setattr(TouchdownJudge, "compiled_watch", compiled)
+    sc = Scene(config=SceneConfig(gear=GearConfig(mode=gear)))
+    judge = TouchdownJudge(sc, TouchdownConfig(settle_time=1.5))
+    sim = Simulation(sc, deck or SinusoidDeck(scale=0.0), Idle(), observers=[judge],
+                     control_every=control_every)
+    x0 = np.zeros(12)
+    x0[2] = -(h - sc.skid_bottom_z)
+    x0[3:6] = v
+    x0[6:9] = euler
+    sim.init_state(x0)
+    events = []
+    for _ in range(int(round(3.0 / sc.model.opt.timestep / control_every))):
+        if sim.stop_requested:
+            break
+        sim.step()
+        events += [(sim.tick_t, e) for e in sim.tick_events]
+    return judge.result(), events
+
+
+DROPS = {
+    "settle": dict(h=0.02),
+    "heaving deck": dict(h=0.05, deck="heave"),
+    "compliant gear": dict(h=0.05, gear="compliant"),
+    "slide": dict(h=0.01, v=(3.0, 0.0, 0.0)),
+    "tip-over": dict(h=0.02, v=(0.0, 3.0, 0.0)),
+    "bounce": dict(h=1.5),
+    "tail strike": dict(h=0.25, euler=(0.0, 0.6, 0.0)),
+}
+
+
+@pytest.mark.parametrize("control_every", [1, 4, 10])
+@pytest.mark.parametrize("case", list(DROPS))
+def test_judge_compiled_watch_is_the_reference_watch(case, control_every, monkeypatch):
+    """Drops that settle, ride a heaving deck, compress the compliant gear, slide, tip over,
+    bounce and strike the tail: the judge's verdict and events, to the bit, with the compiled
+    watch and with its numpy reference, at ticks of 1, 4 and 10 steps."""
+    from heli_mj.world.deck import SinusoidDeck
+
+    kw = dict(DROPS[case])
+    if kw.get("deck") == "heave":
+        kw["deck"] = SinusoidDeck(amp_position=(0.0, 0.0, 0.3), amp_euler=(0.05, 0.05, 0.0))
+    fast = _drop(True, monkeypatch, control_every, **kw)
+    slow = _drop(False, monkeypatch, control_every, **kw)
+    assert fast == slow
+    assert fast[0]["touched_down"]
+
+
+def test_thesis_and_realistic_landings_with_the_compiled_watch_are_the_references(
+        monkeypatch):
+    """The thesis and realistic presets' landings and the thesis's on the compliant gear:
+    the same verdicts to the bit with the compiled watch and with its numpy reference."""
+    from dataclasses import replace
+
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
+    from heli_mj.sim.gear_config import GearConfig
+    from heli_mj.sim.touchdown import TouchdownJudge
+
+    cfgs = [preset("thesis"), preset("realistic"), replace(preset("thesis"),
+                                                              gear=GearConfig(mode="compliant"))]
+    for cfg in cfgs:
+        got = []
+        for compiled in (True, False):
+            monkeypatch.setattr(TouchdownJudge, "compiled_watch", compiled)
+            r = land(cfg)
+            r.pop("wall_s"), r.pop("qp_wall_s")  # timings
+            got.append(r)
+        assert got[0] == got[1]
+        assert got[0]["touched_down"]
+
+
+# -- the loop's watched tick one mj_step call a step against mujoco.rollout -----------------
+
+@pytest.mark.parametrize("control_every", [1, 4, 7])
+def test_stepwise_tick_is_the_rollout_bit_for_bit(control_every):
+    """A drop onto the heaving deck, through the air, the first contact and the bounces and
+    sliding after it: every watched tick run one `mj_step` call a step leaves the same
+    sensors per step, state and warm start as `mujoco.rollout` from the same start."""
+    import mujoco
+
+    from heli_mj.sim.loop import BasePilot, Simulation
+    from heli_mj.sim.scene import Scene
+    from heli_mj.world.deck import SinusoidDeck
+
+    class Idle(BasePilot):
+        phase = "idle"
+
+        def command(self, obs):
+            return None
+
+    class EveryStep:  # a block observer without needs_steps: every tick is watched
+        def observe_block(self, sim, blk):
+            pass
+
+    sc = Scene()
+    m, d = sc.model, sc.data
+    sim = Simulation(sc, SinusoidDeck(amp_position=(0.0, 0.0, 0.3)), Idle(),
+                     observers=[EveryStep()], control_every=control_every)
+    x0 = np.zeros(12)
+    x0[2] = -(0.3 - sc.skid_bottom_z)
+    x0[3:6] = (1.5, 0.5, 0.0)
+    sim.init_state(x0)
+    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    size = mujoco.mj_stateSize(m, full)
+    contacts = 0
+    for _ in range(int(1.5 / sc.timestep / control_every)):
+        s0, w0 = np.empty(size), d.qacc_warmstart.copy()
+        mujoco.mj_getState(m, d, s0, full)
+        ends = []
+        for stepwise in (True, False):
+            mujoco.mj_setState(m, d, s0, full)
+            d.qacc_warmstart[:] = w0
+            sim.stepwise = stepwise
+            sim.step()
+            s1 = np.empty(size)
+            mujoco.mj_getState(m, d, s1, full)
+            ends.append((s1, d.qacc_warmstart.copy(), sim._block.sensordata.copy()))
+        for a, b in zip(ends[0], ends[1], strict=True):
+            assert a.tobytes() == b.tobytes()
+        contacts += bool(ends[0][2][:, sc.sensors.found_ix].any())
+    assert contacts > 10
+
+
+def test_preset_landings_stepwise_are_the_rollouts(monkeypatch):
+    """The thesis and realistic presets' landings: the same verdicts to the bit with the
+    watched ticks run one mj_step call a step and through `mujoco.rollout`."""
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
+    from heli_mj.sim.loop import Simulation
+
+    for name in ("thesis", "realistic"):
+        got = []
+        for stepwise in (True, False):
+            monkeypatch.setattr(Simulation, "stepwise", stepwise)
+            r = land(preset(name))
+            r.pop("wall_s"), r.pop("qp_wall_s")  # timings
+            got.append(r)
+        assert got[0] == got[1]
+        assert got[0]["touched_down"]

@@ -4,8 +4,8 @@ One call of `Simulation.step` is one control tick of `control_every` physics ste
 
     deck motion -> state (thesis frame) -> observation (the truth, or the onboard perception's
     estimate and sensor readings) -> pilot (planner + cascade) -> rotor wrench ->
-    actuator ctrl -> the tick's physics steps in MuJoCo's C code (`mujoco.rollout`, which
-    returns every substep's sensors) -> touchdown judge (contact sensors of every substep)
+    actuator ctrl -> the tick's physics steps in MuJoCo's C code (every substep's sensors
+    kept when an observer needs them) -> touchdown judge (contact sensors of every substep)
     -> sinks (a record only when one is due)
 
 Between ticks the inputs are held (zero-order hold) and the deck, whose pose and velocity
@@ -40,6 +40,7 @@ _ZERO3.flags.writeable = False
 _ZERO4 = np.zeros(4)
 _ZERO4.flags.writeable = False
 _NO_ROWS = np.empty((0, 0))
+_F64 = np.dtype(float)
 
 
 @dataclass
@@ -204,6 +205,11 @@ class Simulation:
     """The loop. `control_every` physics steps per control tick (1: the controller runs at
     every physics step); the physics timestep is the scene's."""
 
+    # a tick whose steps are watched runs them one `mj_step` call each (for the few steps of
+    # a tick cheaper than the rollout, which sets the state and the inputs again at every
+    # step); False: through `mujoco.rollout`, the reference
+    stepwise = True
+
     def __init__(
         self,
         scene: Scene,
@@ -272,10 +278,16 @@ class Simulation:
         self._compiled = all(getattr(cls, f) is getattr(Scene, f)
                              for f in ("prescribe_deck", "heli_state", "apply_rotor"))
         self._kc, self._ctrl_adr = _kernels.TickConstants.of(scene)
+        # MjData's arrays as views made once (each attribute read makes a new view; the
+        # buffers never move)
+        d = self._data = scene.data
+        self._qpos, self._qvel, self._xfrc = d.qpos, d.qvel, d.xfrc_applied
+        self._ctrl_now, self._sensordata = d.ctrl, d.sensordata
+        self._warm_now = d.qacc_warmstart
 
     @property
     def t(self) -> float:
-        return float(self.scene.data.time)
+        return float(self._data.time)
 
     def emit(self, event: str) -> None:
         """An event for the logs (used by observers such as the touchdown judge)."""
@@ -303,11 +315,10 @@ class Simulation:
         """`Scene.prescribe_deck(ds)` then `Scene.heli_state()`, in one compiled call."""
         sc = self.scene
         if self._compiled:
-            d = sc.data
             x = np.empty(12)
             _kernels.deck_and_state(ds.position, ds.euler, ds.velocity, ds.euler_rate,
-                                    ds.acceleration, ds.euler_acc, d.qpos, d.qvel,
-                                    d.xfrc_applied, self._kc, x)
+                                    ds.acceleration, ds.euler_acc, self._qpos, self._qvel,
+                                    self._xfrc, self._kc, x)
             return x
         sc.prescribe_deck(ds)
         return sc.heli_state()
@@ -318,9 +329,11 @@ class Simulation:
             self.u = _ZERO4
             self.scene.apply_rotor(None)
             return
-        self.u = u = np.asarray(u, dtype=float)
+        if u.__class__ is not np.ndarray or u.dtype is not _F64:  # else asarray returns u
+            u = np.asarray(u, dtype=float)
+        self.u = u
         if self._compiled and u.shape == (4,):
-            _kernels.rotor_ctrl(u, self.scene.data.ctrl, self._ctrl_adr, self._kc)
+            _kernels.rotor_ctrl(u, self._ctrl_now, self._ctrl_adr, self._kc)
         else:
             self.scene.apply_rotor(u)
 
@@ -336,7 +349,7 @@ class Simulation:
         ds = self.deck.state(t)
         x = self._tick_in(ds)  # deck pose and velocity at the tick, feed-forward, state
         if self.perception is None:  # the truth: skids in contact at the last physics step
-            sd = d.sensordata
+            sd = self._sensordata
             loaded = False
             for c in self._skid_found:
                 if sd[c] > 0.0:
@@ -374,7 +387,7 @@ class Simulation:
             dq = d.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy()
             poses = (hq[0:3], hq[3:7], dq[0:3], dq[3:7])
         self._tick_ds = ds
-        # the tick's steps one by one (rollout) if a record may be built now (its contact
+        # the tick's steps one by one if a record may be built now (its contact
         # forces are the first step's sensors) or a block observer needs them
         steps = listen and (bool(self._rec_obs) or bool(self._pending_events)
                             or self._plan is not None or self.pilot.phase != self._last_phase
@@ -384,7 +397,7 @@ class Simulation:
                 if need is None or need(self, n):
                     steps = True
                     break
-        self._advance(n, steps)
+        self._advance(n, steps, t)
         self.k += n
         blk = self._block
         for ob in self._block_obs:
@@ -408,33 +421,44 @@ class Simulation:
             self._deliver(rec, special or bool(rec.events))
         return rec
 
-    def _advance(self, n: int, steps: bool = True) -> None:
-        """n physics steps with the inputs now in MjData, in C: `mujoco.rollout`, keeping
-        every step's sensors for the block observers, or (`steps` False: no observer needs
-        them) `mj_step(nstep=n)`."""
+    def _advance(self, n: int, steps: bool = True, t0: float | None = None) -> None:
+        """n physics steps with the inputs now in MjData: one `mj_step` call each, keeping
+        every step's sensors for the block observers (`stepwise` False: one `mujoco.rollout`
+        call, the same bits), or (`steps` False: no observer needs them) one
+        `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it."""
         sc = self.scene
         m, d = sc.model, sc.data
-        t0 = float(d.time)
+        if t0 is None:
+            t0 = float(d.time)
         if self._sd is None or n < 1 or not steps:
             if n > 0:
                 mujoco.mj_step(m, d, nstep=n)
             blk = self._block = self._no_rows
             blk.t0 = t0
             return
-        if n > self._ctrl.shape[1]:
+        if n > self._sd.shape[1]:
             self._ctrl = np.empty((1, n, self._cvec.size))
             self._sd = np.empty((1, n, m.nsensordata))
+        # the tick's start, for `replay_to`
         mujoco.mj_getState(m, d, self._state0[0], _FULL)
-        np.copyto(self._warm0[0], d.qacc_warmstart)
+        np.copyto(self._warm0[0], self._warm_now)
         mujoco.mj_getState(m, d, self._cvec, _CONTROL_SPEC)
-        full = n == self._ctrl.shape[1]
-        ctrl = self._ctrl if full else self._ctrl[:, :n]
-        ctrl[0] = self._cvec  # inputs held over the tick
+        full = n == self._sd.shape[1]
         sd = self._sd if full else self._sd[:, :n]
-        # the pool-less rollout (nthread=0) with its argument checks skipped: the buffers are
-        # ours, shaped once
-        self._rollout.rollout_.rollout(self._models, self._datas, n, _CONTROL_SPEC,
-                                       self._state0, self._warm0, ctrl, None, sd, None)
+        if self.stepwise:
+            # mj_step leaves in sensordata the sensors it computed for the state before it:
+            # row j is step j's, as `mujoco.rollout` records them (the inputs stay in MjData)
+            rows, now, step = sd[0], self._sensordata, mujoco.mj_step
+            for j in range(n):
+                step(m, d)
+                rows[j] = now
+        else:
+            ctrl = self._ctrl if full else self._ctrl[:, :n]
+            ctrl[0] = self._cvec  # inputs held over the tick
+            # the pool-less rollout (nthread=0) with its argument checks skipped: the buffers
+            # are ours, shaped once
+            self._rollout.rollout_.rollout(self._models, self._datas, n, _CONTROL_SPEC,
+                                           self._state0, self._warm0, ctrl, None, sd, None)
         if abs(d.time - t0 - n * sc.timestep) > 0.5 * sc.timestep:
             warned = [mujoco.mjtWarning(i).name for i in range(len(d.warning))
                       if d.warning[i].number]
