@@ -407,3 +407,40 @@ def test_the_observed_pad_is_the_inverse_variance_mean_of_filter_and_predictor()
     np.testing.assert_array_equal(d.velocity, [0.1, 0.2, 0.3])
     np.testing.assert_array_equal(d.acceleration, [0.0, 1.0, 2.0])  # NaN: not given
     assert d.t == 1.0
+
+
+def test_the_trace_keeps_the_estimation_errors_and_plots_them(realistic_run):
+    """`heli_mj.io.trace.estimation_errors`: the onboard sensing's errors as arrays (what a
+    `TraceSink` keeps after a realistic run, for landing.png's estimation panel); their RMS over
+    the last 2 s before touchdown is the verdict's `estimation`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from heli_mj.io.plots import _estimation, default_panels
+    from heli_mj.io.trace import TraceSink, estimation_errors
+
+    r, _, sim, _ = realistic_run
+    est = estimation_errors(sim.perception)
+    n = len(est["t"])
+    assert n > 1000 and est["rel_pos"].shape == est["rel_vel"].shape == est["att"].shape == (n, 3)
+    w = (est["t"] >= r["t_touchdown"] - 2.0) & (est["t"] <= r["t_touchdown"])
+
+    def rms(a):
+        return math.sqrt(float(np.mean(np.sum(a[w] ** 2, axis=1))))
+
+    s = r["estimation"]
+    assert math.isclose(rms(est["rel_pos"]), s["rel_pos_rms_m"], rel_tol=1e-12)
+    assert math.isclose(rms(est["rel_vel"]), s["rel_vel_rms_m_s"], rel_tol=1e-12)
+    assert math.isclose(math.degrees(rms(est["att"])), s["att_rms_deg"], rel_tol=1e-12)
+    assert estimation_errors(None) is None
+    tr = TraceSink()
+    (panel,) = [p for p in default_panels() if p.title.startswith("estimation error")]
+    assert not panel.shown(tr)  # perfect sensing: no panel
+    tr.estimation, tr.result = est, r
+    assert panel.shown(tr)
+    fig, ax = plt.subplots()
+    _estimation(ax, tr)
+    assert len(ax.lines) == 6 and len(fig.axes) == 2  # 3 positions, 3 velocities, attitude
+    plt.close(fig)

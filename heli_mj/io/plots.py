@@ -308,7 +308,37 @@ def default_panels(plan=None, limits: TouchdownConfig | None = None) -> list[Pan
               lambda ax, tr: _touchdown_figures(ax, tr, limits), _has_result_figures,
               timeline=False),
         Panel("deck: actual and predicted", _deck_prediction, _has_deck_prediction),
+        Panel("estimation error, relative to the pad", _estimation,
+              lambda tr: getattr(tr, "estimation", None) is not None),
     ]
+
+
+def _estimation(ax, tr) -> None:
+    """The onboard estimate's error: the helicopter's position (cm, solid) and velocity (cm/s,
+    dashed) relative to the pad per axis, the attitude error's norm (deg, right axis), and the
+    RMS over the last 2 s before touchdown (what `land --json` reports as `estimation`)."""
+    est = tr.estimation
+    t = est["t"]
+    for j, name in enumerate(("north", "east", "down")):
+        ax.plot(t, 100.0 * est["rel_pos"][:, j], color=_C3[j], lw=1.0, label=f"pos {name}")
+        ax.plot(t, 100.0 * est["rel_vel"][:, j], color=_C3[j], lw=0.7, ls="--", alpha=0.8,
+                label=f"vel {name}")
+    ax.set_ylabel("cm, cm/s")
+    ax2 = ax.twinx()
+    ax2.plot(t, _DEG * np.linalg.norm(est["att"], axis=1), color="0.35", lw=0.8,
+             label="attitude |err|")
+    ax2.set_ylabel("attitude error, deg")
+    ax2.set_ylim(bottom=0.0)
+    summary = (tr.result or {}).get("estimation") or {}
+    title = None
+    if summary.get("rel_pos_rms_m") is not None:
+        title = (f"last 2 s rms: pos {100 * summary['rel_pos_rms_m']:.1f} cm, vel "
+                 f"{100 * summary['rel_vel_rms_m_s']:.1f} cm/s, att "
+                 f"{summary['att_rms_deg']:.2f} deg")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=6, ncol=4, loc="upper right", title=title,
+              title_fontsize=6)
 
 
 def _has_deck_prediction(trace: TraceSink) -> bool:

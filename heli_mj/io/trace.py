@@ -22,7 +22,10 @@ class TraceSink:
     events [(t, name)], plans [(t, plan_t, plan)], result (the dict given to finish),
     touchdown_t (first "touchdown" event), config (the simulation's config dict) and deck_mean
     (3, the deck motion's mean pad position, NED; zeros for a deck without one), the origin of
-    the deck's heave.
+    the deck's heave. With realistic sensing, `estimation` (after the run, else None): every
+    tick's estimation error, truth minus estimate, from the onboard sensing (`Onboard.errors`
+    and `rel_errors`): {"t": (N,), "rel_pos": (N, 3) m and "rel_vel": (N, 3) m/s of the
+    helicopter relative to the pad, "att": (N, 3) rad (phi, theta, psi)}.
     """
 
     _VEC = ("x", "u", "ref_pos", "ref_vel", "ref_euler", "ref_omega", "deck_pos", "deck_vel",
@@ -41,6 +44,8 @@ class TraceSink:
         self.touchdown_t: float | None = None
         self.config: dict = {}
         self.deck_mean = np.zeros(3)
+        self.estimation: dict[str, np.ndarray] | None = None
+        self._perception = None
         self._k = 0
         self._cache: dict[str, np.ndarray] = {}
 
@@ -49,6 +54,8 @@ class TraceSink:
         self.config = dict(getattr(sim, "config", {}) or {})
         mean = getattr(getattr(sim, "deck", None), "mean_position", None)
         self.deck_mean = np.zeros(3) if mean is None else np.array(mean, dtype=float)
+        # the onboard sensing keeps its estimation errors itself: read once at the end
+        self._perception = getattr(sim, "perception", None)
 
     def step(self, rec) -> None:
         for ev in rec.events:
@@ -94,6 +101,7 @@ class TraceSink:
 
     def finish(self, result: dict) -> None:
         self.result = dict(result)
+        self.estimation = estimation_errors(self._perception)
 
     def close(self) -> None:
         pass
@@ -120,3 +128,19 @@ class TraceSink:
         out = {k: getattr(self, k) for k in self._SCALAR + self._VEC}
         out["phase"] = np.array(self.phase)
         return out
+
+
+def estimation_errors(perception) -> dict[str, np.ndarray] | None:
+    """The onboard sensing's estimation errors as arrays (see `TraceSink.estimation`), on the
+    ticks with a deck known; None without realistic sensing or before any."""
+    errors = getattr(perception, "errors", None)
+    rel = dict(getattr(perception, "rel_errors", ()) or ())
+    if not errors or not rel:
+        return None
+    rows = [(t, e, rel[t]) for t, e in errors if t in rel]
+    if not rows:
+        return None
+    e = np.array([r[1] for r in rows], dtype=float)
+    d = np.array([r[2] for r in rows], dtype=float)
+    return {"t": np.array([r[0] for r in rows], dtype=float), "rel_pos": d[:, 0:3],
+            "rel_vel": d[:, 3:6], "att": e[:, 6:9]}
