@@ -87,3 +87,20 @@ def test_deck_and_gust_settings_on_the_land_command():
     assert (g.kind, g.amplitude, g.t0) == ("impulse", 2.0, 9.0)
     with pytest.raises(ConfigError, match="DeckSpec.sea_state=6 is not one of 3, 4, 5"):
         DeckSpec(sea_state=6)
+    # the ship: the frigate's hull and pad, the same sea
+    a = ap.parse_args(["land", "--deck", "seastate", "--sea-state", "4", "--ship", "frigate"])
+    frigate = DeckSpec(**config_overrides(a, "deckspec_")).build()
+    from heli_mj.world.seastate import sea_state
+
+    assert frigate == sea_state(4, ship="frigate")
+    assert frigate != DeckSpec(model="seastate").build()
+
+
+def test_sea_state_options_on_eq61_deck_are_refused(capsys):
+    from heli_mj.cli.main import main
+
+    # a sea-state option on eq. 6.1's deck would be ignored: refused in one line, nothing flown
+    assert main(["land", "--sea-state", "5", "--ship", "frigate", "--no-video"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["heli-mj: error: --sea-state, --ship apply only to a sea-state deck: add "
+                   "--deck seastate"]

@@ -61,6 +61,14 @@ def cmd_land(args) -> int:
         cfg, deck, wind, heli = inp.cfg, inp.deck, inp.wind, inp.params
     else:
         sc = scenario(args)
+        sea_only = [f for k, f in (("deckspec_sea_state", "--sea-state"),
+                                   ("deckspec_heading_deg", "--wave-heading"),
+                                   ("deckspec_seed", "--deck-seed"), ("deckspec_ship", "--ship"))
+                    if k in vars(args)]
+        if sea_only and sc.deck.model != "seastate":
+            raise ConfigError(f"{', '.join(sea_only)} "
+                              f"{'applies' if len(sea_only) == 1 else 'apply'} only to a "
+                              "sea-state deck: add --deck seastate")
         cfg = sc.landing
         deck = sc.deck.build(cfg.dt_pf)
         wind = sc.gust.build()
@@ -262,7 +270,8 @@ def register(add) -> None:
                                           "timestep", "prediction_s", "hover_height",
                                           "touchdown_s"))
     add_preset_options(p)
-    add_config_options(p, DeckSpec, ("model", "scale", "sea_state", "heading_deg", "seed"),
+    add_config_options(p, DeckSpec, ("model", "scale", "sea_state", "heading_deg", "seed",
+                                       "ship"),
                        prefix="deckspec_")
     add_config_options(p, GustSpec, ("kind", "amplitude", "t0"), prefix="gustspec_")
     # not given: the scenario file's [outputs], else OutputSpec's defaults

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from heli_mj.settings import check_settings, setting
 from heli_mj.world.deck import DeckMotion, SinusoidDeck
-from heli_mj.world.seastate import SEA_STATES, sea_state
+from heli_mj.world.seastate import SEA_STATES, SHIPS, sea_state
 from heli_mj.world.wind import Gust
 
 DECK_MODELS = ("sinusoid", "seastate")
@@ -30,6 +30,9 @@ class DeckSpec:
                                  "(150 = waves 30 deg on the port bow)", flag="--wave-heading",
                                  lo=-360.0, hi=360.0)
     seed: int = setting(0, "seed of the sea state's wave phases", flag="--deck-seed", lo=0)
+    ship: str = setting("patrol", "seastate deck: the ship the pad rides on (patrol: 50 m, pad "
+                        "20 m aft; frigate: 142 m, pad 55 m aft)", flag="--ship",
+                        choices=tuple(SHIPS))
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -38,7 +41,7 @@ class DeckSpec:
         if self.model == "sinusoid":
             return SinusoidDeck(dt_pf=dt_pf, scale=self.scale)
         return sea_state(self.sea_state, heading_deg=self.heading_deg, seed=self.seed,
-                         scale=self.scale)
+                         ship=self.ship, scale=self.scale)
 
 
 @dataclass(frozen=True)
