@@ -284,3 +284,15 @@ def test_deck_predict_command(tmp_path):
         [sys.executable, "-m", "heli_mj.cli.main", "deck-predict", "--sea-state", "7"],
         capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--sea-state" in bad.stderr
+    # the frigate's deck, scored through the same link; sea-state options on eq. 6.1's deck
+    # would be ignored, so they are refused
+    frig = json.loads(subprocess.run(
+        [sys.executable, "-m", "heli_mj.cli.main", "deck-predict", "--deck", "seastate",
+         "--ship", "frigate", "--wave-heading", "90", "--predictor", "oracle", "--observe", "5",
+         "--duration", "2", "--json"], capture_output=True, text=True, check=True).stdout)
+    assert (frig["ship"], frig["wave_heading_deg"]) == ("frigate", 90.0)
+    stray = subprocess.run(
+        [sys.executable, "-m", "heli_mj.cli.main", "deck-predict", "--ship", "frigate"],
+        capture_output=True, text=True)
+    assert stray.returncode == 2 and stray.stderr.strip().splitlines() == [
+        "heli-mj: error: --ship applies only to a sea-state deck: add --deck seastate"]

@@ -17,6 +17,8 @@ DECKS = ("sinusoid", "seastate")
 # observation and evaluation spans (s) per deck: eq. 6.1 is judged after 20 s of observation
 DEFAULT_OBSERVE = {"sinusoid": 20.0, "seastate": 120.0}
 DEFAULT_DURATION = {"sinusoid": 10.0, "seastate": 300.0}
+# the sea-state deck's settings when not given (refused on eq. 6.1's deck)
+SEA_DEFAULTS = {"sea_state": 4, "ship": "patrol", "wave_heading": 150.0}
 
 
 def _deck(args):
@@ -26,7 +28,8 @@ def _deck(args):
         return SinusoidDeck()
     from heli_mj.world.seastate import sea_state
 
-    return sea_state(args.sea_state, seed=args.seed)
+    return sea_state(args.sea_state, heading_deg=args.wave_heading, seed=args.seed,
+                     ship=args.ship)
 
 
 def cmd_deck_predict(args) -> int:
@@ -38,6 +41,14 @@ def cmd_deck_predict(args) -> int:
         raise ConfigError(f"--plot {args.plot}: the file name must end in .png")
     if args.plot is not None and not Path(args.plot).resolve().parent.is_dir():
         raise ConfigError(f"--plot {args.plot}: folder {Path(args.plot).parent} does not exist")
+    stray = [f for f, v in (("--sea-state", args.sea_state), ("--ship", args.ship),
+                            ("--wave-heading", args.wave_heading)) if v is not None]
+    if stray and args.deck != "seastate":
+        raise ConfigError(f"{', '.join(stray)} {'applies' if len(stray) == 1 else 'apply'} "
+                          "only to a sea-state deck: add --deck seastate")
+    for k, v in SEA_DEFAULTS.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
     deck = _deck(args)
     link = ShipLinkConfig(seed=args.seed)
     predictor = make_predictor(args.predictor, deck=deck, link=link)
@@ -45,6 +56,8 @@ def cmd_deck_predict(args) -> int:
     duration = args.duration if args.duration is not None else DEFAULT_DURATION[args.deck]
     r = evaluate(deck, predictor, link, observe_s=observe, duration_s=duration)
     r["deck"] = args.deck if args.deck == "sinusoid" else f"seastate {args.sea_state}"
+    if args.deck == "seastate":
+        r["ship"], r["wave_heading_deg"] = args.ship, args.wave_heading
     r["seed"] = args.seed
     if args.plot is not None:
         from heli_mj.io.deck_prediction_plot import plot_prediction_error
@@ -74,14 +87,20 @@ def _human(r: dict) -> str:
 def register(add) -> None:
     """Add `deck-predict` through `add(name, func, help) -> subparser`."""
     from heli_mj.estimation.deck import PREDICTORS
+    from heli_mj.world.seastate import SHIPS
 
     p = add("deck-predict", cmd_deck_predict,
             "score a deck predictor on a deck record seen through the ship data link",
             heli_params=False, needs_mujoco=False)
     p.add_argument("--deck", choices=DECKS, default="sinusoid",
                    help="eq. 6.1 (sinusoid) or a JONSWAP sea-state ship (seastate)")
-    p.add_argument("--sea-state", type=int, choices=(3, 4, 5), default=4,
+    p.add_argument("--sea-state", type=int, choices=(3, 4, 5), default=None,
                    help="WMO sea state of the seastate deck (default 4)")
+    p.add_argument("--ship", choices=tuple(SHIPS), default=None,
+                   help="seastate deck: the ship the pad rides on (default patrol)")
+    p.add_argument("--wave-heading", type=finite("--wave-heading", -360.0, 360.0),
+                   default=None, help="seastate deck: wave heading relative to the ship, deg "
+                   "(default 150: waves 30 deg on the port bow)")
     p.add_argument("--predictor", choices=PREDICTORS, default="ar")
     p.add_argument("--seed", type=int_arg("--seed", 0), default=0,
                    help="seed of the link's noise and of the sea state's waves")
