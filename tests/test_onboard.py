@@ -113,24 +113,29 @@ def test_realistic_landing_is_safe_and_accurate(realistic_run):
     assert ob.t_weight_on_skids - r["t_touchdown"] < 0.1
 
 
-@pytest.mark.xfail(strict=True, reason="goal not met: the helicopter's velocity relative to "
-                   "the pad is known to 0.058 m/s rms over the last 2 s, not 0.05: the deck's "
-                   "velocity is the ar predictor's nowcast (0.018-0.032 m/s per axis), the "
-                   "helicopter's the filter's (0.002-0.017); with the harmonic predictor on "
-                   "this sum-of-sinusoids deck it is 0.019 (see README)")
 def test_relative_velocity_goal(realistic_run):
+    """Issue #12's goal: the helicopter's velocity relative to the pad known to 0.05 m/s rms
+    over the last 2 s before touchdown, on the default landing and on the sweep's worst row
+    (dt_pf = 6.0: 0.045 m/s; 0.059 with the nowcast's velocity), its position to 0.03 m."""
     assert realistic_run[0]["estimation"]["rel_vel_rms_m_s"] <= 0.05
+    r = fly_sim(preset("realistic", dt_pf=6.0))[0]
+    assert r["safe"], r
+    assert r["estimation"]["rel_vel_rms_m_s"] <= 0.05, r["estimation"]
+    assert r["estimation"]["rel_pos_rms_m"] <= 0.03, r["estimation"]
 
 
-def test_the_observed_deck_rates_are_the_predictors_nowcast(realistic_run):
+def test_the_observed_deck_velocity_beats_the_references_and_the_nowcasts(realistic_run):
     """The observation's deck: the pose of the filter's reference (the ship link's fit with the
-    filter's pad error), the velocity the pilot's deck predictor's at the tick, handed over as
-    `deck_prediction`. Over the last 2 s before touchdown the helicopter's velocity relative
-    to the pad is then known at least twice as well as with the reference's own velocity (its
-    0.4 s fit of the link; measured 0.058 against 0.128 m/s rms)."""
+    filter's pad error, fused with the predictor's nowcast), the velocity the mean of the
+    pilot's deck predictor's forecasts over the last second less the drift the RTK baseline and
+    the altimeter measure, the predictor handed over as `deck_prediction`. Over the last 2 s
+    before touchdown the helicopter's velocity relative to the pad is then known at least three
+    times as well as with the reference's own velocity (its 0.4 s fit of the link; measured
+    0.039 against 0.128 m/s rms; the nowcast's at the tick gave 0.058)."""
     r, pilot, sim, _ = realistic_run
     ob = sim.perception
     assert ob.predicted.predictor is pilot.deck.predictor and not ob.predicted.is_oracle
+    assert len(ob.forecasts) > 10 and ob.relative.ready
     t_td = r["t_touchdown"]
     ref = ShipReference(ob.ship_link.config)
     est = {t: e for t, e, _ in ob.history}
@@ -146,7 +151,7 @@ def test_the_observed_deck_rates_are_the_predictors_nowcast(realistic_run):
         old.append(v_rel_true - (est[t].x[VEL] - ref.state(t).velocity))
         new.append(rel[t][3:6])
     rms_new, rms_old = (math.sqrt(np.mean(np.sum(np.square(a), axis=1))) for a in (new, old))
-    assert len(new) > 100 and rms_new < 0.5 * rms_old, (rms_new, rms_old)
+    assert len(new) > 100 and rms_new < rms_old / 3.0, (rms_new, rms_old)
     assert math.isclose(rms_new, r["estimation"]["rel_vel_rms_m_s"], rel_tol=0.05)
 
 

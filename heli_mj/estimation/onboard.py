@@ -28,8 +28,12 @@ link's messages as they arrive (the one link the pilot's deck predictor is fed, 
 is the feed's tap), whose pad-position error is a state of the filter and whose other
 uncertainty the filter adds to those readings' noise; the observation's `deck` (and the
 altimeter's skid clearance) is that reference at t with the filter's estimate of its pad
-error added. The filter starts from the flight's start state plus a seeded draw from its
-stated initial spreads (`SensingConfig.init_*_std`), not from the start state itself.
+error added; with a measured deck predictor, its pad position is also fused with the
+predictor's nowcast, and its velocity is the mean of the predictor's forecasts over the last
+second less the drift the RTK baseline and the altimeter measure
+(`heli_mj.estimation.relative_velocity`). The filter starts from the flight's start state
+plus a seeded draw from its stated initial spreads (`SensingConfig.init_*_std`), not from the
+start state itself.
 `errors` keeps the estimation error (truth minus estimate) at every tick, and `rel_errors` the
 error of the helicopter's position and velocity relative to the pad (the truth's relative to
 the true deck, the estimate's relative to the observation's deck), for `summary`; the truth
@@ -50,6 +54,7 @@ from scipy.spatial.transform import Rotation
 
 from heli_mj.errors import ConfigError
 from heli_mj.estimation.ekf import DB, DECK_KINDS, DP, Ekf, EkfConfig, Estimate, quat_from_euler
+from heli_mj.estimation.relative_velocity import AveragedForecast, RelativeVelocityFilter
 from heli_mj.estimation.ship_reference import ShipReference
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, RATE, VEL
@@ -133,7 +138,7 @@ class Onboard:
     the link's messages (`reference`). `predicted`: the deck predictor the pilot flies on
     (`heli_mj.estimation.deck.PredictedDeck`), handed on as the observation's
     `deck_prediction`; a measured one (not the oracle) also gives the observation's deck its
-    rates and accelerations (`observe`)."""
+    rates and accelerations, the velocity corrected (`observe`)."""
 
     def __init__(self, cfg: SensingConfig, scene, deck, x0: np.ndarray, t0: float = 0.0,
                  seed: int = 0, listeners=(), keep: bool = False,
@@ -175,6 +180,13 @@ class Onboard:
         self._nowcast = predicted is not None and not getattr(predicted, "is_oracle", False)
         # the deck as the helicopter knows it: the link's messages, fitted
         self.reference = ShipReference(getattr(self.ship_link, "config", None))
+        # with a measured predictor the observation's deck velocity is the mean of its forecasts
+        # over the last second, corrected by the RTK baseline and the altimeter (`observe`)
+        self.forecasts = AveragedForecast()
+        self.relative = RelativeVelocityFilter(
+            ship_antenna_deck=cfg.rtk.ship_antenna_deck, antenna_body=cfg.rtk.antenna_body,
+            altimeter_body=cfg.altimeter.position_body,
+            altimeter_std=float(np.max(cfg.altimeter.noise.white_std)))
         # taps(t, measurements, ship messages, observation, x_true) after each tick's
         # perception, e.g. a log writer; they must not change what they are given
         self.taps: list = []
@@ -323,9 +335,11 @@ class Onboard:
         """The observation from the measurements `ms` and ship-link messages `ship` that
         arrived by t: the messages into the deck reference, the filter's step (`fuse`), then
         the latest reading of every sensor and the deck at t: the reference's pose with the
-        filter's estimate of its pad error, and, with a measured deck predictor, the
-        predictor's rates and accelerations at t (`deck`, the truth, is not read: kept for the
-        callers' signature). No truth enters here."""
+        filter's estimate of its pad error, and, with a measured deck predictor, its pad fused
+        with the predictor's nowcast (`_with_nowcast`), the nowcast's rates and accelerations
+        at t, the velocity the mean of the predictor's recent forecasts less the drift the
+        relative readings measure (`_deck_velocity`) (`deck`, the truth, is not read: kept
+        for the callers' signature). No truth enters here."""
         for msg in ship:
             self.reference.add(msg)
             self.latest_ship = msg
@@ -338,7 +352,10 @@ class Onboard:
                 deck = dataclasses.replace(deck, position=deck.position + est.deck_error)
             pred = self.predicted
             if self._nowcast and pred.ready:
-                deck = self._with_nowcast(deck, pred.predict(np.array([t])), est)
+                now = pred.predict(np.array([t]))
+                deck = self._with_nowcast(deck, now, est)
+                deck = dataclasses.replace(deck, velocity=self._deck_velocity(t, x, est, deck,
+                                                                              now, ms))
         elif self.latest_ship is not None:  # fewer messages than a fit: the newest as it is
             msg = self.latest_ship
             z = np.zeros(3)
@@ -384,6 +401,22 @@ class Onboard:
         return DeckState(t=deck.t, position=position, euler=deck.euler,
                          velocity=now.velocity, euler_rate=now.euler_rate,
                          acceleration=now.acceleration, euler_acc=now.euler_acc)
+
+    def _deck_velocity(self, t: float, x: np.ndarray, est: Estimate, deck: DeckState, now,
+                       ms) -> np.ndarray:
+        """The pad's velocity at t for the observation's deck: the mean of the deck
+        predictor's forecasts of it made over the last second (`AveragedForecast`, a new one
+        with each link message), less the drift of the helicopter's velocity relative to it
+        that the RTK baseline and the altimeter measure (`RelativeVelocityFilter`)."""
+        fc = self.forecasts
+        latest = getattr(self.predicted, "latest", None)
+        key = now.t_valid if latest is None else latest.t_valid
+        if key != fc.key:
+            f = self.predicted.predict(t + fc.grid)
+            fc.add(t, f.velocity, f.acceleration, key)
+        v = fc.velocity(t)
+        b = self.relative.step(t, x[VEL] - v, x[POS] - deck.position, est, deck, ms)
+        return v - b
 
     def fuse(self, t: float, ms: list[Measurement]) -> np.ndarray:
         """The filter's step on the measurements `ms` that arrived by t; the 12-state for the

@@ -38,7 +38,9 @@ class Observation:
     deck: the deck's state at t as the pilot is given it (`DeckState`: pad position, attitude,
        their rates and accelerations): the truth (perfect); realistic, the pose of the ship
        link's fit corrected by the filter's pad error, and the rates and accelerations the
-       deck predictor's nowcast at t (the reference's own without a measured predictor).
+       deck predictor's nowcast at t, the velocity the mean of its recent forecasts less the
+       drift the relative readings measure (`heli_mj.estimation.relative_velocity`; the
+       reference's own rates without a measured predictor).
     deck_prediction: the deck predictor the landing pilot flies on (a
        `heli_mj.estimation.deck.PredictedDeck`: `state(t)`, `predict(times)`, a per-dof
        `sigma(t)`) for future t, in a realistic landing; None otherwise.
