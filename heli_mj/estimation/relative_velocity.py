@@ -5,10 +5,11 @@ the helicopter's velocity relative to the pad is the filter's velocity minus the
 pieces make that relative velocity better, each fed only what the pilot has at the tick:
 
 `AveragedForecast`: the pad's velocity at t as the mean of the predictor's forecasts of it
-made over the last second, one per new link message. The `ar` nowcast jumps by up to 4 cm/s
-when a message opens a new half-second bin (the bin's first messages move its newest value),
-so its velocity error is resampled every half second; forecasts made at different fillings of
-the bin err partly independently.
+made over the last second, one per new link message. The `ar` nowcast's velocity jumps when
+a message opens a new half-second bin (the bin's first messages move its newest value; on
+eq. 6.1's deck the largest axis by 1.5-1.8 cm/s in the median, up to 8, against 0.4-0.6 at
+the bin's other messages), so its error is resampled every half second; forecasts made at
+different fillings of the bin err partly independently.
 
 `RelativeVelocityFilter`: what is left drifts over seconds (the heave rate off by 2-3 cm/s for
 seconds at a time on eq. 6.1's deck, the filter's horizontal velocity by 1-2 cm/s), and the
@@ -69,9 +70,7 @@ class AveragedForecast:
     """The deck's velocity at t as the mean of the deck predictor's forecasts of it made over
     the last `window_s` (one per new link message, `add`). Each forecast is kept on a grid of
     `step_s` over `window_s` ahead and read at t from the nearest grid point before it, moved
-    by its acceleration. (The `ar` nowcast jumps by up to 4 cm/s when a message starts a new
-    bin, its velocity error resampled every half second; forecasts made at different fillings
-    of the bin err partly independently.)"""
+    by its acceleration (see the module docstring for why)."""
 
     def __init__(self, window_s: float = 1.0, step_s: float = 0.02, capacity: int = 64):
         for name, v in (("window_s", window_s), ("step_s", step_s)):
