@@ -71,11 +71,6 @@ REALISTIC_LANDING = {"planner": "receding", "max_time": 300.0, "max_wait_s": 240
 # the realistic presets' deck prediction: `ar`, and the landing moment chosen under the deck
 # limits whatever the predictor (`--predictor oracle` then differs only in the prediction)
 REALISTIC_PREDICTION = DeckPredictionConfig(predictor=REALISTIC_PREDICTOR, decision="uncertain")
-# realistic_air: without the contact logic past t_m (the let-down, the pad tracking), its
-# figures those of its own sweep as measured before them (with them: 14/14 safe too, worst
-# v_norm 0.421 m/s against 0.408)
-REALISTIC_AIR_PREDICTION = dataclasses.replace(REALISTIC_PREDICTION, let_down_rate=0.0,
-                                               pad_track_s=0.0)
 # realistic_air replans from its own reference: through the lagging rotor the loop closed
 # through the planner on the measured state is unstable (README, "Air and actuators in the loop")
 REALISTIC_AIR_LANDING = {"replan_from": "reference"}
@@ -99,6 +94,14 @@ REALISTIC_TERMINAL = {"terminal_attitude_s": 0.5, "terminal_lead_s": 0.1,
 # skids across the pad (of 7 safe sea-state 3-5 rows, 2 became unsafe: s_e 21 cm, v_par 0.58)
 REALISTIC_TOUCHDOWN_PREDICTION = dataclasses.replace(REALISTIC_PREDICTION,
                                                      terminal_rate_deg_s=10.0)
+# realistic_air: without the contact logic past t_m (the let-down, the pad tracking), its
+# figures those of its own sweep as measured before them (with them: 14/14 safe too, worst
+# v_norm 0.421 m/s against 0.408); the terminal attitude, as realistic's, only on a deck
+# predicted to rotate faster than 10 deg/s at t_m (`REALISTIC_TOUCHDOWN_PREDICTION`; on the
+# frigate's sea-state decks, always on, it swung the skids across the pad: 9 of 21 campaign
+# rows landed unsafe, v_par 0.42-0.74 m/s, with the air off too)
+REALISTIC_AIR_PREDICTION = dataclasses.replace(REALISTIC_TOUCHDOWN_PREDICTION, let_down_rate=0.0,
+                                               pad_track_s=0.0)
 DEFAULT_PRESET = "thesis"  # the Python API's: LandingConfig() is the thesis's landing
 # the command line's (`land`, `campaign`, `config`) when no --preset and no file's preset: the
 # pilot on its sensors and the predicted deck, as a real landing system would fly
