@@ -173,13 +173,14 @@ def test_realistic_touchdown_follows_the_deck_rotation():
 
 
 def test_terminal_attitude_gate_on_the_deck_rotation():
-    # realistic: the terminal attitude only on a deck predicted to rotate faster than
-    # terminal_rate_deg_s at t_m (eq. 6.1's at its quiet moments; not a frigate's)
+    # realistic and realistic_air: the terminal attitude only on a deck predicted to rotate
+    # faster than terminal_rate_deg_s at t_m (eq. 6.1's at its quiet moments; not a frigate's)
     from heli_mj.errors import ConfigError
     from heli_mj.missions.landing_config import DeckPredictionConfig
     from heli_mj.missions.presets import REALISTIC_PREDICTION, preset
 
     assert preset("realistic").prediction.terminal_rate_deg_s == 10.0
-    assert REALISTIC_PREDICTION.terminal_rate_deg_s == 0.0  # realistic_air: always
+    assert preset("realistic_air").prediction.terminal_rate_deg_s == 10.0
+    assert REALISTIC_PREDICTION.terminal_rate_deg_s == 0.0  # the base: always
     with pytest.raises(ConfigError, match="terminal_rate_deg_s"):
         DeckPredictionConfig(terminal_rate_deg_s=-1.0)
