@@ -21,8 +21,9 @@
   `REALISTIC_ACTUATORS`: moderate turbulence, 10 m/s wind over deck with the hangar's airwake,
   ground effect, the rotor in moving air, servos with rate limits and saturation, the 0.12 s
   flapping lag and a 16 ms delay, flown by the cascade redesigned for them with the terminal
-  attitude on (`REALISTIC_AIR_CASCADE`: from 0.5 s before t_m to 0.35 s after it the
-  attitude loop follows the plan's attitude and rates, the deck's at t_m), replanning from
+  attitude (`REALISTIC_AIR_CASCADE`: from 0.5 s before t_m to 0.35 s after it the
+  attitude loop follows the plan's attitude and rates, the deck's at t_m; as in "realistic",
+  only on a deck predicted to rotate faster than 10 deg/s at t_m), replanning from
   its own reference (through the lagging rotor the loop closed through the planner on the
   measured state is unstable) and holding the skids down after touchdown with the collective
   below flat pitch (`HOLD_DOWN`), without the realistic preset's contact logic past t_m
