@@ -689,7 +689,8 @@ class LandingPilot(BasePilot):
             p = predictor.predict(np.array([tv]))
             return p.state(0), float(p.position_std[0, 2])
 
-        for m in rel.heave(obs.t, obs.x, obs.readings, deck_at, P=obs.P):
+        # the covariance read only at a new reading (the estimate's P costs a 12 x 18 product)
+        for m in rel.heave(obs.t, obs.x, obs.readings, deck_at, P=lambda: obs.P):
             predictor.update_relative(m.t_valid, 2, m.z, m.var, m.z_rate)
 
     def _press(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -874,12 +875,15 @@ class DeckGuard:
     @staticmethod
     def _below(ds: DeckState, pos: np.ndarray) -> tuple[float, float]:
         """NED height and vertical velocity of the deck plane's point below `pos`."""
-        n = ds.normal_up
-        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
+        # in floats (np.cross's per-call cost dominated the deck guard): the same operations
+        n0, n1, n2 = ds.normal_up.tolist()
+        d0, d1, d2 = ds.position.tolist()
+        r0, r1 = float(pos[0]) - d0, float(pos[1]) - d1
         # on the plane (NED z down; n points up, n_z < 0)
-        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
-        return (float(ds.position[2] + r[2]),
-                float(ds.velocity[2] + np.cross(ds.omega_world, r)[2]))
+        r2 = -(n0 * r0 + n1 * r1) / n2 if abs(n2) > 1e-6 else 0.0
+        w0, w1, _ = ds.omega_world.tolist()
+        # (omega x r)_z = w0 r1 - w1 r0, as np.cross computes it
+        return d2 + r2, float(ds.velocity[2]) + (w0 * r1 - w1 * r0)
 
     def apply(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray, deck_at,
               landing: bool, planned_at=None):

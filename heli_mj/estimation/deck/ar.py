@@ -95,7 +95,9 @@ class ARPredictor(BinnedPredictor):
         self._rel: dict[int, np.ndarray] = {}
         # what `predict` builds from the filter alone (the nowcast, the forecast grid, the
         # spline's knots), kept until the next measurement: a loop asks for the deck at every
-        # control tick (250 Hz), the link brings a message 25 times a second
+        # control tick (250 Hz), the link brings a message 25 times a second; and the
+        # predictions at one time, by its bytes (the filter's nowcast and the pilot's deck guard
+        # ask for the same tick's deck)
         self._version = 0
         self._cache: dict = {}
 
@@ -162,6 +164,11 @@ class ARPredictor(BinnedPredictor):
             cache.clear()
             cache["version"] = self._version
             cache["nowcast"] = self._nowcast()
+        one = t.tobytes() if len(t) == 1 else None
+        if one is not None:
+            hit = cache.get(one)
+            if hit is not None:
+                return hit
         x0, P0, t_state = cache["nowcast"]
         n_steps = int(math.ceil(max(float(t.max()) - t_state, 0.0) / dt)) + 2
         base = cache.get(n_steps)
@@ -176,7 +183,10 @@ class ARPredictor(BinnedPredictor):
             tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
             for j in range(6):
                 pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
-        return DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
+        out = DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
+        if one is not None and len(cache) < 256:  # bounded through a long link outage
+            cache[one] = out
+        return out
 
     def _forecast_base(self, x0: np.ndarray, P0: np.ndarray, t_state: float, n_steps: int):
         """The forecast `n_steps` grid steps on from the nowcast (x0, P0 at t_state): the

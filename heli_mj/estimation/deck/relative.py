@@ -76,9 +76,9 @@ class RelativeDeckReadings:
         """The pad heights from the readings new since the last call. x: the pilot's 12-state
         estimate at t (kept, for later readings' times of validity); readings: the latest
         `Measurement` by kind; deck_at(t) -> (predicted `DeckState`, its heave sigma (m));
-        P: the estimate's covariance (12 x 12, or None): its position's spread along the deck
-        normal is added to each height's variance (the height is measured from the
-        estimate)."""
+        P: the estimate's covariance (12 x 12), a function returning it (called only when a
+        new reading needs it, once), or None: its position's spread along the deck normal is
+        added to each height's variance (the height is measured from the estimate)."""
         hist = self._history
         hist.append((float(t), np.array(x, dtype=float)))
         while len(hist) > 1 and hist[0][0] < t - HISTORY_S:
@@ -99,6 +99,8 @@ class RelativeDeckReadings:
                 continue
             rho, var = res
             if P is not None:
+                if callable(P):
+                    P = P()
                 n = ds.normal_up
                 var += float(n @ np.asarray(P)[0:3, 0:3] @ n)
             var = max(var, self.min_std**2)
