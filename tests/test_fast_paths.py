@@ -4,7 +4,9 @@ scipy's stack of the family builders; the ar deck predictor's compiled spline an
 interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp; its
 prediction cache against the uncached prediction; the oracle's lazily sampled deck feed against
 the feed polled at every tick; the touchdown judge's compiled watch against its numpy reference;
-the loop's watched tick one `mj_step` call a step against `mujoco.rollout`."""
+the loop's watched tick one `mj_step` call a step against `mujoco.rollout`; the ship
+reference's fit against its first form; the deck guard's plane point in floats against
+np.cross."""
 
 from __future__ import annotations
 
@@ -158,6 +160,14 @@ def test_ar_predict_cache_is_the_uncached_prediction_bit_for_bit():
             r = cold.predict(q)
             for name in _PRED_FIELDS:
                 np.testing.assert_array_equal(getattr(f, name), getattr(r, name), err_msg=name)
+            # a one-time prediction asked again (kept) is the cold predictor's
+            one = warm.predict(np.array([t + 0.008]))
+            assert warm.predict(np.array([t + 0.008])) is one
+            cold._cache.clear()
+            r = cold.predict(np.array([t + 0.008]))
+            for name in _PRED_FIELDS + ("times",):
+                np.testing.assert_array_equal(getattr(one, name), getattr(r, name), err_msg=name)
+            assert one.t_valid == r.t_valid
             checked += 1
         changed += int(not np.array_equal(before.position, warm.predict(
             np.array([t + 0.004])).position))
@@ -405,3 +415,109 @@ def test_preset_landings_stepwise_are_the_rollouts(monkeypatch):
             got.append(r)
         assert got[0] == got[1]
         assert got[0]["touched_down"]
+
+
+# -- the ship reference's fit against its readable form ---------------------------------------
+
+def _fit_reference(ref, t: float):
+    """`ShipReference._fit` as first written (np.vander, a mask over every kept message, the
+    rate weights from Psi of the newest message in the window): (DeckState, var)."""
+    from heli_mj.estimation.ship_reference import _NP, _wrap
+    from heli_mj.model.dynamics import psi_matrix
+    W = ref.window_s
+    newest = ref._times[-1]
+    lo = min(t - 0.5 * W, newest - W)
+    hi = max(t + 0.5 * W, lo + W)
+    times, rows = np.array(ref._times), np.array(ref._rows)
+    idx = np.flatnonzero((times >= lo) & (times <= hi))
+    if len(idx) < _NP:
+        idx = np.arange(len(times))[-_NP:]
+    tau = times[idx] - t
+    sel = rows[idx]
+    pose = sel[:, 0:6]
+    ref_psi = pose[-1, 5]
+    pose[:, 5] = ref_psi + _wrap(pose[:, 5] - ref_psi)
+    rate = sel[:, 6:12]
+    Psi = psi_matrix(rows[idx[-1], 3:6])
+    w_rate = 1.0 / np.maximum(np.concatenate(
+        [ref._vel_var, (Psi * Psi) @ ref._omega_var]), 1e-18)
+    Ap = np.vander(tau, _NP, increasing=True)
+    Av = np.zeros_like(Ap)
+    for j in range(1, _NP):
+        Av[:, j] = j * tau ** (j - 1)
+    Gp, Gv = Ap.T @ Ap, Av.T @ Av
+    bp, bv = Ap.T @ pose, Av.T @ rate
+    N = ref._w_pose[:, None, None] * Gp + w_rate[:, None, None] * Gv
+    rhs = ref._w_pose[None, :] * bp + w_rate[None, :] * bv
+    cov = np.linalg.inv(N)
+    c = np.einsum("dij,jd->di", cov, rhs)
+    return (c[0:3, 0], c[3:6, 0], c[0:3, 1], c[3:6, 1], 2.0 * c[0:3, 2], 2.0 * c[3:6, 2]), \
+        cov[:, 0, 0]
+
+
+@pytest.mark.parametrize("order", ["arrival", "shuffled"])
+@pytest.mark.parametrize("seed", range(3))
+def test_ship_reference_fit_is_its_readable_form_bit_for_bit(order, seed):
+    """The fit's window as one slice of time-ordered messages (a mask when they came out of
+    order), the design matrices written out and the rate weights computed once per message:
+    the same pose, rates, accelerations and variances as the first form, at the tick times
+    between messages, at times far from every message and after the newest."""
+    from heli_mj.estimation.ship_reference import ShipReference
+    from heli_mj.world.deck import SinusoidDeck
+    rng = np.random.default_rng(seed)
+    deck = sea_state(5, seed=seed) if seed % 2 else SinusoidDeck(dt_pf=float(seed))
+    msgs = ShipLink(deck, ShipLinkConfig()).poll(12.0)
+    if order == "shuffled":  # a few pairs swapped: times of validity out of order
+        msgs = list(msgs)
+        for i in rng.choice(len(msgs) - 1, size=len(msgs) // 6, replace=False):
+            msgs[i], msgs[i + 1] = msgs[i + 1], msgs[i]
+    ref = ShipReference(window_s=float(rng.choice([0.4, 0.25, 0.7])))
+    n = unordered = 0
+    for m in msgs:
+        ref.add(m)
+        if not ref.ready:
+            continue
+        newest = ref.t_newest
+        ts = [newest + 0.05 + 0.004 * j for j in range(3)] + [newest - 0.2, newest - 2.9,
+                                                             newest + 1.5, newest - 40.0]
+        for t in ts:
+            ds, var = ref._fit(t)
+            fields, var_ref = _fit_reference(ref, t)
+            got = (ds.position, ds.euler, ds.velocity, ds.euler_rate, ds.acceleration,
+                   ds.euler_acc)
+            for a, b in zip(got, fields, strict=True):
+                np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(var, var_ref)
+            n += 1
+        if order == "arrival":
+            assert ref._block[3]  # the slice path
+        else:
+            unordered += int(not ref._block[3])  # the mask path
+    assert n > 1000
+    assert order == "arrival" or unordered > 100
+
+
+# -- the deck guard's plane point in floats ---------------------------------------------------
+
+def test_deck_guard_below_is_the_array_form_bit_for_bit():
+    """`DeckGuard._below` in floats against the array form with np.cross it replaced."""
+    from heli_mj.missions.landing_pilot import DeckGuard
+    from heli_mj.world.deck import DeckState
+
+    def below_reference(ds, pos):
+        n = ds.normal_up
+        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
+        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
+        return (float(ds.position[2] + r[2]),
+                float(ds.velocity[2] + np.cross(ds.omega_world, r)[2]))
+
+    rng = np.random.default_rng(5)
+    for k in range(3000):
+        eul = rng.normal(size=3) * (0.3 if k % 50 else 1.6)  # some nearly vertical decks
+        ds = DeckState(t=0.0, position=rng.normal(size=3), euler=eul,
+                       velocity=rng.normal(size=3), euler_rate=rng.normal(size=3),
+                       acceleration=np.zeros(3), euler_acc=np.zeros(3))
+        pos = rng.normal(size=3) * 3.0
+        got = DeckGuard._below(ds, pos)
+        assert got == below_reference(ds, pos)
+        assert all(type(v) is float for v in got)

@@ -32,6 +32,7 @@ eq. 6.1's sinusoids but 1.7-2.4 cm on the sea-state deck, at 1.2 ms a call.
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections import deque
 
@@ -42,7 +43,7 @@ from heli_mj.model.dynamics import psi_matrix
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckState
 
-DEGREE = 2  # the local polynomial: pose, rate and acceleration at t
+DEGREE = 2  # the local polynomial: pose, rate and acceleration at t (`_fit` is written for 2)
 _NP = DEGREE + 1
 
 
@@ -80,7 +81,10 @@ class ShipReference:
         # per message its (pose, rates) row (x, y, z, phi, theta, psi, their rates), and the
         # kept messages as arrays, built once per message (a fit is asked at every tick)
         self._rows: deque[np.ndarray] = deque()
-        self._block: tuple[np.ndarray, np.ndarray] | None = None
+        # per message the weights of its rate rows (they depend on its attitude alone)
+        self._w_rates: deque[np.ndarray] = deque()
+        # the kept messages' times (array and list), rows and whether they are in time order
+        self._block: tuple[np.ndarray, list[float], np.ndarray, bool] | None = None
         self._cache: dict[float, tuple[DeckState, np.ndarray]] = {}
         self.n_messages = 0
 
@@ -97,13 +101,19 @@ class ShipReference:
         """One message as it arrives (in order of arrival, as the link delivers them)."""
         self._msgs.append(msg)
         self._times.append(float(msg.t_valid))
-        self._rows.append(np.concatenate([msg.position, msg.euler, msg.velocity,
-                                          msg.euler_rate]))
+        row = np.concatenate([msg.position, msg.euler, msg.velocity, msg.euler_rate])
+        self._rows.append(row)
+        # the Euler rates' noise: Psi (eq. 2.19) of the message's attitude times the body
+        # rates'
+        Psi = psi_matrix(row[3:6])
+        self._w_rates.append(1.0 / np.maximum(np.concatenate(
+            [self._vel_var, (Psi * Psi) @ self._omega_var]), 1e-18))
         self.n_messages += 1
         while self._times and self._times[0] < self._times[-1] - self.keep_s:
             self._times.popleft()
             self._msgs.popleft()
             self._rows.popleft()
+            self._w_rates.popleft()
         self._cache.clear()
         self._block = None
 
@@ -147,26 +157,39 @@ class ShipReference:
         lo = min(t - 0.5 * W, newest - W)
         hi = max(t + 0.5 * W, lo + W)
         if self._block is None:
-            self._block = (np.array(self._times), np.array(self._rows))
-        times, rows = self._block
-        idx = np.flatnonzero((times >= lo) & (times <= hi))
-        if len(idx) < _NP:  # far from every message: the newest ones
-            idx = np.arange(len(times))[-_NP:]
-        tau = times[idx] - t
-        sel = rows[idx]
+            tl = list(self._times)
+            self._block = (np.array(tl), tl, np.array(self._rows),
+                           all(a <= b for a, b in zip(tl, tl[1:], strict=False)))
+        times, tl, rows, ordered = self._block
+        if ordered:  # the messages in [lo, hi]: one slice
+            i0, i1 = bisect.bisect_left(tl, lo), bisect.bisect_right(tl, hi)
+            if i1 - i0 < _NP:  # far from every message: the newest ones
+                i0, i1 = len(tl) - _NP, len(tl)
+            tau = times[i0:i1] - t
+            sel = rows[i0:i1].copy()
+            w_rate = self._w_rates[i1 - 1]
+        else:
+            idx = np.flatnonzero((times >= lo) & (times <= hi))
+            if len(idx) < _NP:
+                idx = np.arange(len(times))[-_NP:]
+            tau = times[idx] - t
+            sel = rows[idx]
+            w_rate = self._w_rates[int(idx[-1])]
         pose = sel[:, 0:6]
         ref_psi = pose[-1, 5]
         pose[:, 5] = ref_psi + _wrap(pose[:, 5] - ref_psi)  # yaw continuous about the newest
         rate = sel[:, 6:12]
-        # the Euler rates' noise: Psi (eq. 2.19) of the newest attitude times the body rates'
-        Psi = psi_matrix(rows[idx[-1], 3:6])
-        w_rate = 1.0 / np.maximum(np.concatenate(
-            [self._vel_var, (Psi * Psi) @ self._omega_var]), 1e-18)
-        # design matrices of the quadratic c0 + c1 tau + c2 tau^2 and of its derivative
-        Ap = np.vander(tau, _NP, increasing=True)
-        Av = np.zeros_like(Ap)
-        for j in range(1, _NP):
-            Av[:, j] = j * tau ** (j - 1)
+        # w_rate: the newest message's rate weights (`add`); the design matrices of the
+        # quadratic c0 + c1 tau + c2 tau^2 (1, tau, tau^2, as np.vander) and of its derivative
+        # (0, 1, 2 tau)
+        n = len(tau)
+        Ap = np.empty((n, _NP))
+        Ap[:, 0] = 1.0
+        Ap[:, 1] = tau
+        np.multiply(tau, tau, out=Ap[:, 2])
+        Av = np.zeros((n, _NP))
+        Av[:, 1] = 1.0
+        np.multiply(2.0, tau, out=Av[:, 2])
         Gp, Gv = Ap.T @ Ap, Av.T @ Av
         bp, bv = Ap.T @ pose, Av.T @ rate  # (3, 6)
         N = self._w_pose[:, None, None] * Gp + w_rate[:, None, None] * Gv  # (6, 3, 3)
