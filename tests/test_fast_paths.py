@@ -521,3 +521,92 @@ def test_deck_guard_below_is_the_array_form_bit_for_bit():
         got = DeckGuard._below(ds, pos)
         assert got == below_reference(ds, pos)
         assert all(type(v) is float for v in got)
+
+
+# -- the ar predictor's slopes, its link nowcast, the planned deck's memo --------------------
+
+def test_ar_slopes_are_np_gradient_then_five_points_bit_for_bit():
+    """`ar._slopes` writes np.gradient's edges out: the same values as np.gradient (second-
+    order edges, first order for two points) with the five-point interior, at every length."""
+    rng = np.random.default_rng(11)
+    for n in list(range(2, 30)) * 20:
+        v = rng.normal(size=(n, 6)) * rng.uniform(0.01, 5.0)
+        dt = float(rng.choice([0.5, 0.25, 0.1, 0.3, 0.04]))
+        ref = np.gradient(v, dt, axis=0, edge_order=2 if n > 2 else 1)
+        if n >= 5:
+            ref[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * dt)
+        np.testing.assert_array_equal(ar._slopes(v, dt), ref)
+    with pytest.raises(ValueError):
+        ar._slopes(np.zeros((1, 6)), 0.5)
+
+
+def test_ar_link_nowcast_kept_through_relative_readings_is_the_fresh_one():
+    """The nowcast before the relative readings' update is kept until the next link
+    message: after relative readings in the open bin (and in older ones), a predictor that
+    kept it predicts what one computing it afresh predicts."""
+    deck = sea_state(5, seed=1)
+    link = ShipLinkConfig()
+    msgs = ShipLink(deck, link).poll(50.0)
+    warm, cold = make_predictor("ar", link=link), make_predictor("ar", link=link)
+    for p in (warm, cold):
+        p.update_many([m for m in msgs if m.t_arrival <= 40.0])
+    late = [m for m in msgs if m.t_arrival > 40.0]
+    reused = 0
+    for i, m in enumerate(late):
+        for p in (warm, cold):
+            p.update(m)
+        for j in range(1 + i % 3):  # relative readings, most in the open bin, some older
+            tv = m.t_valid - 0.02 * j - (0.6 if j == 2 else 0.0)
+            for p in (warm, cold):
+                p.update_relative(tv, 2, float(m.position[2]) + 0.01 * j, 1e-4, 0.1)
+            memo = warm._link_nowcast
+            reused += int(memo is not None and memo[0] == warm._link_version)
+            cold._link_nowcast = None
+            tq = np.array([m.t_arrival + 0.004 * (1 + j)])
+            got, fresh = warm.predict(tq), cold.predict(tq)
+            for name in _PRED_FIELDS:
+                np.testing.assert_array_equal(getattr(got, name), getattr(fresh, name))
+            for a, b in zip(warm._nowcast(), cold._nowcast(), strict=True):
+                np.testing.assert_array_equal(a, b)
+    assert reused > 200
+
+
+def test_planned_deck_state_memo_is_the_taylor_step():
+    """A forecast's last planned state, asked again at the same time, is the state
+    `planned_deck_state` computes afresh (and a new time gives a new state)."""
+    from heli_mj.estimation.deck import PredictedDeck
+    from heli_mj.estimation.deck.relative import planned_deck_state
+    deck = sea_state(4, seed=2)
+    link = ShipLinkConfig()
+    p = make_predictor("ar", link=link)
+    p.update_many(ShipLink(deck, link).poll(45.0))
+    fc = PredictedDeck(p).forecast(np.arange(45.0, 52.0, 0.1))
+    for t in (45.3, 45.3, 45.304, 47.0, 45.304, 51.99, 60.0):
+        a = planned_deck_state(fc, t)
+        assert planned_deck_state(fc, t) is a
+        fc._taylor = None
+        b = planned_deck_state(fc, t)
+        for name in ("position", "euler", "velocity", "euler_rate", "acceleration",
+                     "euler_acc"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert a.t == b.t == t
+
+
+def test_deck_state_without_init_is_the_dataclass_instance():
+    """`world.deck.deck_state` builds the instance `DeckState(...)` builds: the same fields
+    in its __dict__, equal, frozen, its derived properties the same."""
+    import dataclasses
+
+    from heli_mj.world.deck import DeckState, deck_state
+    rng = np.random.default_rng(3)
+    f = dict(t=1.25, position=rng.normal(size=3), euler=rng.normal(size=3) * 0.3,
+             velocity=rng.normal(size=3), euler_rate=rng.normal(size=3),
+             acceleration=rng.normal(size=3), euler_acc=rng.normal(size=3))
+    a, b = DeckState(**f), deck_state(**f)
+    assert type(b) is DeckState and vars(a).keys() == vars(b).keys() and a == b
+    assert all(vars(a)[k] is vars(b)[k] for k in f)
+    for name in ("R", "normal_up", "omega_body", "omega_world", "alpha_world"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        b.t = 0.0
+    assert dataclasses.replace(b, t=2.0).t == 2.0

@@ -76,7 +76,7 @@ from heli_mj.sensing.base import GAUSS_MARKOV_ALLAN_PEAK, DeckPose, Measurement
 from heli_mj.sensing.gnss import GnssConfig, RtkConfig, ship_antenna_position, wrap_angle
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_in_camera
-from heli_mj.world.deck import DeckState
+from heli_mj.world.deck import deck_state
 
 PX4_FILTER_PERIOD_S = 0.01  # EKF2's prediction period, the step its noise figures refer to
 _PX4 = math.sqrt(PX4_FILTER_PERIOD_S)
@@ -421,9 +421,9 @@ class Ekf:
             return None, None  # a reference with nothing to go on yet
         ds = self.deck.state(t)
         if self._b_var:
-            ds = DeckState(t=ds.t, position=ds.position + b, euler=ds.euler,
-                           velocity=ds.velocity, euler_rate=ds.euler_rate,
-                           acceleration=ds.acceleration, euler_acc=ds.euler_acc)
+            ds = deck_state(t=ds.t, position=ds.position + b, euler=ds.euler,
+                            velocity=ds.velocity, euler_rate=ds.euler_rate,
+                            acceleration=ds.acceleration, euler_acc=ds.euler_acc)
         cov = getattr(self.deck, "covariance", None)
         if cov is None:
             return ds, None

@@ -62,7 +62,7 @@ from heli_mj.sensing.skids import SkidsConfig, WeightOnSkids
 from heli_mj.sensing.vision import TagCamera, VisionConfig
 from heli_mj.settings import check_settings, setting
 from heli_mj.sim.observation import Observation
-from heli_mj.world.deck import DeckState
+from heli_mj.world.deck import DeckState, deck_state
 
 SENSING_MODES = ("perfect", "realistic")
 SHIP_LINK = ShipLinkConfig()  # the ship's data link of a realistic flight (its defaults)
@@ -335,7 +335,10 @@ class Onboard:
         if ref.ready:  # the reference, its pad moved by the filter's estimate of its error
             deck = ref.state(t)
             if est.deck_error is not None and est.deck_error.any():
-                deck = dataclasses.replace(deck, position=deck.position + est.deck_error)
+                # dataclasses.replace's state, the other fields as they are
+                deck = deck_state(deck.t, deck.position + est.deck_error, deck.euler,
+                                  deck.velocity, deck.euler_rate, deck.acceleration,
+                                  deck.euler_acc)
             pred = self.predicted
             if self._nowcast and pred.ready:
                 deck = self._with_nowcast(deck, pred.predict(np.array([t])), est)
@@ -381,9 +384,9 @@ class Onboard:
         w = v_filter / (v_filter + v_pred)  # the predictor's weight
         position = deck.position + w * (pred.position[0] - deck.position)
         now = pred.state(0)
-        return DeckState(t=deck.t, position=position, euler=deck.euler,
-                         velocity=now.velocity, euler_rate=now.euler_rate,
-                         acceleration=now.acceleration, euler_acc=now.euler_acc)
+        return deck_state(t=deck.t, position=position, euler=deck.euler,
+                          velocity=now.velocity, euler_rate=now.euler_rate,
+                          acceleration=now.acceleration, euler_acc=now.euler_acc)
 
     def fuse(self, t: float, ms: list[Measurement]) -> np.ndarray:
         """The filter's step on the measurements `ms` that arrived by t; the 12-state for the

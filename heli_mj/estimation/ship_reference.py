@@ -41,7 +41,7 @@ import numpy as np
 from heli_mj.errors import ConfigError
 from heli_mj.model.dynamics import psi_matrix
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckState
+from heli_mj.world.deck import DeckState, deck_state
 
 DEGREE = 2  # the local polynomial: pose, rate and acceleration at t (`_fit` is written for 2)
 _NP = DEGREE + 1
@@ -197,9 +197,9 @@ class ShipReference:
         cov = np.linalg.inv(N)  # the fit's covariance per degree of freedom
         c = np.einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
         var = cov[:, 0, 0].copy()
-        ds = DeckState(t=t, position=c[0:3, 0].copy(), euler=c[3:6, 0].copy(),
-                       velocity=c[0:3, 1].copy(), euler_rate=c[3:6, 1].copy(),
-                       acceleration=2.0 * c[0:3, 2], euler_acc=2.0 * c[3:6, 2])
+        ds = deck_state(t=t, position=c[0:3, 0].copy(), euler=c[3:6, 0].copy(),
+                        velocity=c[0:3, 1].copy(), euler_rate=c[3:6, 1].copy(),
+                        acceleration=2.0 * c[0:3, 2], euler_acc=2.0 * c[3:6, 2])
         out = (ds, var)
         if len(self._cache) > 256:
             self._cache.clear()

@@ -73,6 +73,18 @@ class DeckState:
         return self.velocity + cross(self.omega_world, np.asarray(p_ned) - self.position)
 
 
+def deck_state(t: float, position: np.ndarray, euler: np.ndarray, velocity: np.ndarray,
+               euler_rate: np.ndarray, acceleration: np.ndarray, euler_acc: np.ndarray
+               ) -> DeckState:
+    """`DeckState(t, position, ...)`, the same instance (its fields in its `__dict__`, as the
+    frozen dataclass's `__init__` puts them), built without that `__init__`'s per-field cost:
+    for the states made at every control tick."""
+    ds = _new(DeckState)
+    ds.__dict__.update(t=t, position=position, euler=euler, velocity=velocity,
+                       euler_rate=euler_rate, acceleration=acceleration, euler_acc=euler_acc)
+    return ds
+
+
 class DeckMotion(Protocol):
     def state(self, t: float) -> DeckState: ...
 

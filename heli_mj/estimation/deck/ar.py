@@ -100,6 +100,10 @@ class ARPredictor(BinnedPredictor):
         # ask for the same tick's deck)
         self._version = 0
         self._cache: dict = {}
+        # the nowcast before the relative readings' update (`_nowcast`), kept until the next
+        # link message: a relative reading changes only that last update
+        self._link_version = 0
+        self._link_nowcast: tuple | None = None
 
     # -- DeckPredictor -----------------------------------------------------------
     @property
@@ -108,6 +112,7 @@ class ARPredictor(BinnedPredictor):
 
     def update(self, msg) -> None:
         self._version += 1
+        self._link_version += 1
         super().update(msg)
 
     def _on_bins_closed(self, closed: int) -> None:
@@ -239,15 +244,21 @@ class ARPredictor(BinnedPredictor):
         """The filtered state moved to the bin still filling and updated with it (a copy; the
         bin enters the filter for good when it closes), and its grid time."""
         assert self._x is not None and self._P is not None
-        x, P, t_state = self._x, self._P, self._t
-        ob = self.bins.open_bin()
-        if ob is not None and ob[0] > self._t + 0.5 * self.config.dt_s:
-            tc, count, y, _ = ob
-            while t_state < tc - 0.5 * self.config.dt_s:  # bins lost in between: propagate
-                x, P = self._propagate(x, P)
-                t_state += self.config.dt_s
-            x, P = self._kf_update(x, P, y, self._bin_noise(count))
-            x, P = self._rel_update(x, P, int(round(tc / self.config.dt_s - 0.5)))
+        memo = self._link_nowcast
+        if memo is None or memo[0] != self._link_version:
+            x, P, t_state, k = self._x, self._P, self._t, None
+            ob = self.bins.open_bin()
+            if ob is not None and ob[0] > self._t + 0.5 * self.config.dt_s:
+                tc, count, y, _ = ob
+                while t_state < tc - 0.5 * self.config.dt_s:  # bins lost in between
+                    x, P = self._propagate(x, P)
+                    t_state += self.config.dt_s
+                x, P = self._kf_update(x, P, y, self._bin_noise(count))
+                k = int(round(tc / self.config.dt_s - 0.5))
+            memo = self._link_nowcast = (self._link_version, x, P, t_state, k)
+        _, x, P, t_state, k = memo
+        if k is not None:  # the open bin's relative readings (`update_relative`)
+            x, P = self._rel_update(x, P, k)
         return x, P, t_state
 
     def _bin_noise(self, count: int) -> np.ndarray:
@@ -344,9 +355,25 @@ class ARPredictor(BinnedPredictor):
 
 def _slopes(v: np.ndarray, dt: float) -> np.ndarray:
     """Time derivative at the points of a uniform grid: the five-point central difference
-    (error (w dt)^4 / 30 of a component at w), lower order at the two points at each end."""
-    d = np.gradient(v, dt, axis=0, edge_order=2 if len(v) > 2 else 1)
-    if len(v) >= 5:
+    (error (w dt)^4 / 30 of a component at w), lower order at the two points at each end:
+    there, `np.gradient(v, dt, axis=0, edge_order=2)` (1 for two points), its operations
+    written out (its per-call cost dominated the forecast of a tick's time)."""
+    n = len(v)
+    if n < 2:
+        return np.gradient(v, dt, axis=0)  # (raises: too few points)
+    d = np.empty_like(v)
+    if n > 2:
+        d[1] = (v[2] - v[0]) / (2.0 * dt)  # np.gradient's interior
+        d[-2] = (v[-1] - v[-3]) / (2.0 * dt)
+        # (its other interior points are replaced by the five-point difference below)
+        a, b, c = -1.5 / dt, 2.0 / dt, -0.5 / dt  # its second-order edges
+        d[0] = a * v[0] + b * v[1] + c * v[2]
+        a, b, c = 0.5 / dt, -2.0 / dt, 1.5 / dt
+        d[-1] = a * v[-3] + b * v[-2] + c * v[-1]
+    else:
+        d[0] = (v[1] - v[0]) / dt
+        d[-1] = (v[-1] - v[-2]) / dt
+    if n >= 5:
         d[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * dt)
     return d
 

@@ -23,9 +23,10 @@ import numpy as np
 
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckState
+from heli_mj.world.deck import DeckState, deck_state
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+_F64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,7 @@ class DeckPrediction:
 
     def state(self, i: int) -> DeckState:
         """The i-th prediction as a `DeckState` (what `DeckMotion.state` returns)."""
-        return DeckState(
+        return deck_state(
             t=float(self.times[i]), position=self.position[i].copy(), euler=self.euler[i].copy(),
             velocity=self.velocity[i].copy(), euler_rate=self.euler_rate[i].copy(),
             acceleration=_zero_nan(self.acceleration[i]), euler_acc=_zero_nan(self.euler_acc[i]))
@@ -107,8 +108,8 @@ class DeckPrediction:
 
 def _zero_nan(a: np.ndarray) -> np.ndarray:
     """A copy of a with NaN as 0 (`np.nan_to_num`, whose per-call cost dominates a 3-vector,
-    only when a has something to convert)."""
-    return a.copy() if np.isfinite(a).all() else np.nan_to_num(a)
+    only when a has something to convert; the test in floats, for the same reason)."""
+    return a.copy() if all(map(math.isfinite, a.tolist())) else np.nan_to_num(a)
 
 
 class NotReadyError(HeliMjError):
@@ -173,7 +174,12 @@ class BinnedPredictor(DeckPredictor):
 
 def as_times(times) -> np.ndarray:
     """Query times as a finite 1-D float array."""
-    t = np.atleast_1d(np.asarray(times, dtype=float))
+    if type(times) is np.ndarray and times.dtype == _F64 and times.ndim == 1:
+        t = times  # what asarray and atleast_1d return for it (a tick's one time, usually)
+        if len(t) == 1 and math.isfinite(t[0]):
+            return t
+    else:
+        t = np.atleast_1d(np.asarray(times, dtype=float))
     if t.ndim != 1 or not np.all(np.isfinite(t)):
         raise HeliMjError(f"prediction times must be finite numbers, got {times!r}")
     return t

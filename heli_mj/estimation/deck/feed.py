@@ -43,6 +43,9 @@ class DeckForecast:
         self.prediction = pred
         self.t_valid = pred.t_valid
         self._states: dict[float, DeckState] = {}
+        # `relative.planned_deck_state`'s last answer (its time's bits, the state): a control
+        # tick asks it for one time up to three times (deck guard, pad tracking, press)
+        self._taylor: tuple[str, DeckState] | None = None
         for i, tk in enumerate(pred.times.tolist()):
             self._states[round(tk, 9)] = pred.state(i)
 

@@ -34,11 +34,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from heli_mj.estimation.deck.base import _zero_nan
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.geometry import skid_clearance
 from heli_mj.sensing.altimeter import skid_clearance_from_range
 from heli_mj.sensing.vision import R_BODY_CAM, tag_in_camera
-from heli_mj.world.deck import DeckState
+from heli_mj.world.deck import DeckState, deck_state
 
 HISTORY_S = 0.5  # s of estimates kept, beyond the sensors' latencies
 
@@ -160,19 +161,29 @@ class RelativeDeckReadings:
 def planned_deck_state(deck, t: float) -> DeckState:
     """The deck state a plan was built on at time t: for a frozen forecast (`DeckForecast`),
     a second-order Taylor step from its nearest grid time (its states off the grid would be
-    asked of the predictor as it is now, not as it was); any other deck is asked directly."""
+    asked of the predictor as it is now, not as it was); any other deck is asked directly.
+    A forecast keeps the last state asked of it (the same object for the same t: not to be
+    modified)."""
     pred = getattr(deck, "prediction", None)
     if pred is None or len(pred) == 0:
         return deck.state(float(t))
+    key = float(t).hex()
+    memo = getattr(deck, "_taylor", None)
+    if memo is not None and memo[0] == key:
+        return memo[1]
     times = pred.times
-    i = int(np.clip(np.searchsorted(times, t), 1, len(times) - 1)) if len(times) > 1 else 0
+    # np.clip(np.searchsorted(times, t), 1, len(times) - 1), the clip in ints
+    i = min(max(int(np.searchsorted(times, t)), 1), len(times) - 1) if len(times) > 1 else 0
     if len(times) > 1 and abs(times[i - 1] - t) < abs(times[i] - t):
         i -= 1
     h = float(t) - float(times[i])
-    acc = np.nan_to_num(pred.acceleration[i])
-    eacc = np.nan_to_num(pred.euler_acc[i])
-    return DeckState(
+    acc = _zero_nan(pred.acceleration[i])  # np.nan_to_num's copy
+    eacc = _zero_nan(pred.euler_acc[i])
+    ds = deck_state(
         t=float(t), position=pred.position[i] + pred.velocity[i] * h + 0.5 * acc * h * h,
         euler=pred.euler[i] + pred.euler_rate[i] * h + 0.5 * eacc * h * h,
         velocity=pred.velocity[i] + acc * h, euler_rate=pred.euler_rate[i] + eacc * h,
         acceleration=acc, euler_acc=eacc)
+    if hasattr(deck, "_taylor"):
+        deck._taylor = (key, ds)
+    return ds
