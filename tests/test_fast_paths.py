@@ -91,6 +91,9 @@ def test_ar_spline_and_std_kernel_is_scipy_and_numpy_bit_for_bit(seed):
             sd_rate[:] = sd_rate[0]
         args = (grid, vals, ar._slopes(vals, dt), t, hz, steps, sd_pose, sd_rate)
         _same_arrays(ar._spline_and_std(*args), ar._spline_and_std_reference(*args))
+        # the horizons computed in the compiled call: numpy's clip of (t - t_state) / dt
+        _same_arrays(ar._prediction_rows(grid, vals, args[2], t, t_state, dt, n_steps, steps,
+                                         sd_pose, sd_rate), ar._spline_and_std(*args))
 
 
 def test_ar_predict_is_its_scipy_form_bit_for_bit(monkeypatch):
@@ -102,7 +105,13 @@ def test_ar_predict_is_its_scipy_form_bit_for_bit(monkeypatch):
     queries = [np.array([39.93]), np.array([p.t_valid]), np.arange(38.0, 52.0, 0.1),
                np.array([12.0, 41.0, 39.0]), np.arange(40.0, 49.0, 0.02)]
     fast = [p.predict(q) for q in queries]
-    monkeypatch.setattr(ar, "_spline_and_std", ar._spline_and_std_reference)
+
+    def rows_reference(grid, vals, slopes, t, t_state, dt, n_steps, steps, sd_pose, sd_rate):
+        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
+        return ar._spline_and_std_reference(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
+
+    monkeypatch.setattr(ar, "_prediction_rows", rows_reference)
+    p._cache.clear()  # predicted again, not the kept predictions
     for q, f in zip(queries, fast, strict=True):
         r = p.predict(q)
         for name in ("position", "euler", "velocity", "euler_rate", "acceleration",

@@ -175,16 +175,18 @@ class ARPredictor(BinnedPredictor):
             if hit is not None:
                 return hit
         x0, P0, t_state = cache["nowcast"]
-        n_steps = int(math.ceil(max(float(t.max()) - t_state, 0.0) / dt)) + 2
+        t_max = float(t[0]) if one is not None else float(t.max())
+        n_steps = int(math.ceil(max(t_max - t_state, 0.0) / dt)) + 2
         base = cache.get(n_steps)
         if base is None:
             base = cache[n_steps] = self._forecast_base(x0, P0, t_state, n_steps)
         grid, vals, slopes, steps, sd_pose, sd_rate = base
-        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
-        pose, rate, acc, pose_std, rate_std = _spline_and_std(
-            grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
-        early = t < grid[0]
-        if np.any(early):  # before the spline's data: the window's bins, linearly
+        # the spline and the sigmas at the horizons np.clip((t - t_state) / dt, 0, n_steps)
+        pose, rate, acc, pose_std, rate_std = _prediction_rows(
+            grid, vals, slopes, t, t_state, dt, n_steps, steps, sd_pose, sd_rate)
+        if (t[0] < grid[0]) if one is not None else np.any(t < grid[0]):
+            # before the spline's data: the window's bins, linearly
+            early = t < grid[0]
             tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
             for j in range(6):
                 pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
@@ -456,3 +458,19 @@ def _spline_and_std(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate):
             pose_std[a, j] = _interp_at(hz[a], steps, sd_pose, j)
             rate_std[a, j] = _interp_at(hz[a], half, sd_rate, j)
     return pose, rate, acc, pose_std, rate_std
+
+
+@njit(cache=True)
+def _prediction_rows(grid, vals, slopes, t, t_state, dt, n_steps, steps, sd_pose, sd_rate):
+    """`_spline_and_std` at the horizons hz = np.clip((t - t_state) / dt, 0, n_steps) in
+    grid steps, the horizons computed here as numpy computes them (the difference, the
+    quotient, then the clip's max and min: t is finite): `ARPredictor.predict`'s one
+    compiled call."""
+    nt = t.shape[0]
+    hz = np.empty(nt)
+    hi = float(n_steps)
+    for a in range(nt):
+        h = (t[a] - t_state) / dt
+        h = h if h > 0.0 else 0.0
+        hz[a] = h if h < hi else hi
+    return _spline_and_std(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
