@@ -619,3 +619,59 @@ def test_deck_state_without_init_is_the_dataclass_instance():
     with pytest.raises(dataclasses.FrozenInstanceError):
         b.t = 0.0
     assert dataclasses.replace(b, t=2.0).t == 2.0
+
+
+# -- the EKF's compiled nominal step against its plain-Python form ---------------------------
+
+def _nominal_step_reference(x, dth, dv, dt, gravity, tau):
+    """`Ekf._propagate`'s nominal state in floats as first written: (xn, aux)."""
+    import math
+    (p0, p1, p2, v0, v1, v2, w, x1, y1, z1, bg0, bg1, bg2, ba0, ba1, ba2,
+     db0, db1, db2) = x.tolist()
+    a0, a1, a2 = (dth[0] - bg0 * dt, dth[1] - bg1 * dt, dth[2] - bg2 * dt)
+    u0, u1, u2 = (dv[0] - ba0 * dt, dv[1] - ba1 * dt, dv[2] - ba2 * dt)
+    r00, r01, r02 = 1 - 2 * (y1 * y1 + z1 * z1), 2 * (x1 * y1 - w * z1), 2 * (x1 * z1 + w * y1)
+    r10, r11, r12 = 2 * (x1 * y1 + w * z1), 1 - 2 * (x1 * x1 + z1 * z1), 2 * (y1 * z1 - w * x1)
+    r20, r21, r22 = 2 * (x1 * z1 - w * y1), 2 * (y1 * z1 + w * x1), 1 - 2 * (x1 * x1 + y1 * y1)
+    n0 = r00 * u0 + r01 * u1 + r02 * u2
+    n1 = r10 * u0 + r11 * u1 + r12 * u2
+    n2 = r20 * u0 + r21 * u1 + r22 * u2 + gravity * dt
+    ang = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    c, sn = (math.cos(0.5 * ang), math.sin(0.5 * ang) / ang) if ang > 1e-12 else (1.0, 0.5)
+    e1, e2, e3 = sn * a0, sn * a1, sn * a2
+    qw = w * c - x1 * e1 - y1 * e2 - z1 * e3
+    qx = w * e1 + x1 * c + y1 * e3 - z1 * e2
+    qy = w * e2 - x1 * e3 + y1 * c + z1 * e1
+    qz = w * e3 + x1 * e2 - y1 * e1 + z1 * c
+    qn = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    fb = math.exp(-dt / tau)
+    xn = np.array([p0 + (v0 + 0.5 * n0) * dt, p1 + (v1 + 0.5 * n1) * dt,
+                   p2 + (v2 + 0.5 * n2) * dt,
+                   v0 + n0, v1 + n1, v2 + n2, qw * qn, qx * qn, qy * qn, qz * qn,
+                   bg0, bg1, bg2, ba0, ba1, ba2, fb * db0, fb * db1, fb * db2])
+    return xn, np.array([r00, r01, r02, r10, r11, r12, r20, r21, r22, u0, u1, u2, a0, a1, a2,
+                         fb])
+
+
+def test_ekf_nominal_step_kernel_is_the_float_form_bit_for_bit():
+    """`estimation._kernels.nominal_step` against the floats it replaced, over random states
+    (unit quaternions, biases, a deck error), IMU increments from tiny (the small-angle
+    branch) to large, and interval lengths: the same bits (signed zeros included)."""
+    from heli_mj.estimation import _kernels
+    rng = np.random.default_rng(7)
+    for k in range(20000):
+        x = rng.normal(size=19) * rng.choice([1e-3, 1.0, 30.0])
+        q = rng.normal(size=4)
+        x[6:10] = q / np.linalg.norm(q)
+        scale = float(rng.choice([0.0, 1e-15, 1e-9, 1e-4, 0.05, 2.0]))
+        dth, dv = rng.normal(size=3) * scale, rng.normal(size=3) * rng.uniform(0, 0.2)
+        if k % 3 == 0:
+            x[10:13] = 0.0  # no gyro bias: an exact-zero increment is possible
+        dt = float(rng.choice([0.01, 0.009999999999996234, 0.004, 1e-3, 0.0021]))
+        tau = float(rng.choice([0.2, 0.5, 3.0]))
+        xn, aux = np.empty(19), np.empty(_kernels.N_AUX)
+        _kernels.nominal_step(x, float(dth[0]), float(dth[1]), float(dth[2]), float(dv[0]),
+                              float(dv[1]), float(dv[2]), dt, 9.81, tau, xn, aux)
+        ref_xn, ref_aux = _nominal_step_reference(x, dth, dv, dt, 9.81, tau)
+        assert xn.tobytes() == ref_xn.tobytes()
+        assert aux.tobytes() == ref_aux.tobytes()

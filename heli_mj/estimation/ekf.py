@@ -69,6 +69,7 @@ from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from heli_mj.errors import ConfigError
+from heli_mj.estimation import _kernels
 from heli_mj.model.dynamics import cross, psi_inverse, psi_matrix
 from heli_mj.model.state import EUL, NX, POS, RATE, VEL
 from heli_mj.sensing.altimeter import AltimeterConfig
@@ -327,36 +328,20 @@ class Ekf:
     # ---- prediction -------------------------------------------------------------------
     def _propagate(self, x: np.ndarray, P: np.ndarray, dth: np.ndarray, dv: np.ndarray,
                    dt: float, cov: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-        # the nominal state in plain floats: numpy's per-call cost dominates 3-vectors
-        (p0, p1, p2, v0, v1, v2, w, x1, y1, z1, bg0, bg1, bg2, ba0, ba1, ba2,
-         db0, db1, db2) = x.tolist()
-        a0, a1, a2 = (dth[0] - bg0 * dt, dth[1] - bg1 * dt, dth[2] - bg2 * dt)
-        u0, u1, u2 = (dv[0] - ba0 * dt, dv[1] - ba1 * dt, dv[2] - ba2 * dt)
-        r00, r01, r02 = 1 - 2 * (y1 * y1 + z1 * z1), 2 * (x1 * y1 - w * z1), 2 * (x1 * z1 + w * y1)
-        r10, r11, r12 = 2 * (x1 * y1 + w * z1), 1 - 2 * (x1 * x1 + z1 * z1), 2 * (y1 * z1 - w * x1)
-        r20, r21, r22 = 2 * (x1 * z1 - w * y1), 2 * (y1 * z1 + w * x1), 1 - 2 * (x1 * x1 + y1 * y1)
-        n0 = r00 * u0 + r01 * u1 + r02 * u2  # dv_n = R dv + g dt
-        n1 = r10 * u0 + r11 * u1 + r12 * u2
-        n2 = r20 * u0 + r21 * u1 + r22 * u2 + self.config.gravity * dt
-        ang = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)  # q (x) Exp(dtheta)
-        c, sn = (math.cos(0.5 * ang), math.sin(0.5 * ang) / ang) if ang > 1e-12 else (1.0, 0.5)
-        e1, e2, e3 = sn * a0, sn * a1, sn * a2
-        qw = w * c - x1 * e1 - y1 * e2 - z1 * e3
-        qx = w * e1 + x1 * c + y1 * e3 - z1 * e2
-        qy = w * e2 - x1 * e3 + y1 * c + z1 * e1
-        qz = w * e3 + x1 * e2 - y1 * e1 + z1 * c
-        qn = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        h = 0.5 * dt
-        fb = math.exp(-dt / self.config.deck_error_tau_s)  # the deck error's decay
-        xn = np.array([p0 + (v0 + 0.5 * n0) * dt, p1 + (v1 + 0.5 * n1) * dt,
-                       p2 + (v2 + 0.5 * n2) * dt,
-                       v0 + n0, v1 + n1, v2 + n2, qw * qn, qx * qn, qy * qn, qz * qn,
-                       bg0, bg1, bg2, ba0, ba1, ba2, fb * db0, fb * db1, fb * db2])
+        # the nominal state in one compiled call (`_kernels.nominal_step`: the floats of
+        # eq. 2.10, dv_n = R dv + g dt and q (x) Exp(dtheta)); aux: R, u, a and fb for F
+        xn = np.empty(19)
+        aux = np.empty(_kernels.N_AUX)
+        _kernels.nominal_step(x, float(dth[0]), float(dth[1]), float(dth[2]), float(dv[0]),
+                              float(dv[1]), float(dv[2]), float(dt), self.config.gravity,
+                              self.config.deck_error_tau_s, xn, aux)
         if not cov:
             return xn, None
         # first-order error transition over the step (Sola sec. 5.4, local attitude error);
         # the constant blocks of the buffer F stay as set in __init__
         F = self._F
+        r00, r01, r02, r10, r11, r12, r20, r21, r22, u0, u1, u2, a0, a1, a2, fb = aux.tolist()
+        h = 0.5 * dt
         R = np.array([[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
         RdvX = R @ np.array([[0.0, -u2, u1], [u2, 0.0, -u0], [-u1, u0, 0.0]])
         K = np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
