@@ -675,3 +675,32 @@ def test_ekf_nominal_step_kernel_is_the_float_form_bit_for_bit():
         ref_xn, ref_aux = _nominal_step_reference(x, dth, dv, dt, 9.81, tau)
         assert xn.tobytes() == ref_xn.tobytes()
         assert aux.tobytes() == ref_aux.tobytes()
+
+
+def test_ekf_error_transition_kernel_is_the_array_form_bit_for_bit():
+    """`estimation._kernels.error_transition_blocks` against the numpy block assignments it
+    replaced: the same F, bit for bit (signed zeros included), from a fresh buffer and from
+    one already written."""
+    from heli_mj.estimation import _kernels
+    from heli_mj.estimation.ekf import DB, DBA, DBG, DP, DTH, DV, NE
+    rng = np.random.default_rng(8)
+    I3 = np.eye(3)
+    F_fast, F_ref = np.eye(NE), np.eye(NE)
+    for _ in range(3000):
+        r = rng.normal(size=9)
+        R = np.array([r[0:3], r[3:6], r[6:9]])
+        u, a = rng.normal(size=3) * 0.1, rng.normal(size=3) * rng.choice([0.0, 1e-6, 0.05])
+        RdvX = R @ np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+        K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        dt = float(rng.choice([0.01, 0.009999999999996234, 0.004]))
+        h, fb = 0.5 * dt, float(np.exp(-dt / 0.2))
+        _kernels.error_transition_blocks(F_fast, R, RdvX, K, K @ K, dt, h, fb)
+        F_ref[DP, DV] = I3 * dt
+        F_ref[DP, DTH] = -h * RdvX
+        F_ref[DP, DBA] = -h * dt * R
+        F_ref[DV, DTH] = -RdvX
+        F_ref[DV, DBA] = -R * dt
+        F_ref[DTH, DTH] = I3 - K + 0.5 * (K @ K)
+        F_ref[DTH, DBG] = -I3 * dt
+        F_ref[DB, DB] = I3 * fb
+        assert F_fast.tobytes() == F_ref.tobytes()

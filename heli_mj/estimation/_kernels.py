@@ -62,3 +62,26 @@ def nominal_step(x, d0, d1, d2, v0, v1, v2, dt, gravity, tau, xn, aux):
     aux[9], aux[10], aux[11] = u0, u1, u2
     aux[12], aux[13], aux[14] = a0, a1, a2
     aux[15] = fb
+
+
+@njit(cache=True)
+def error_transition_blocks(F, R, RdvX, K, KK, dt, h, fb):
+    """The error transition's blocks that change with the step (Sola sec. 5.4), written into
+    the 18 x 18 F (error state dp, dv, dtheta, db_g, db_a, d_b): with I the 3 x 3 identity,
+    F[dp, dv] = I dt, F[dp, dtheta] = -h [R dv]x, F[dp, db_a] = -h dt R, F[dv, dtheta] =
+    -[R dv]x, F[dv, db_a] = -R dt, F[dtheta, dtheta] = I - K + KK / 2 (Exp(-dtheta) to
+    second order, K = [dtheta]x, KK = K K), F[dtheta, db_g] = -I dt, F[d_b, d_b] = I fb;
+    RdvX = R [dv]x. Each element as numpy's array expressions compute it (signed zeros
+    included)."""
+    mhd = -h * dt
+    for i in range(3):
+        for j in range(3):
+            e = 1.0 if i == j else 0.0
+            F[i, 3 + j] = e * dt
+            F[i, 6 + j] = -h * RdvX[i, j]
+            F[i, 12 + j] = mhd * R[i, j]
+            F[3 + i, 6 + j] = -RdvX[i, j]
+            F[3 + i, 12 + j] = -R[i, j] * dt
+            F[6 + i, 6 + j] = (e - K[i, j]) + 0.5 * KK[i, j]
+            F[6 + i, 9 + j] = -e * dt
+            F[15 + i, 15 + j] = e * fb

@@ -345,14 +345,10 @@ class Ekf:
         R = np.array([[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
         RdvX = R @ np.array([[0.0, -u2, u1], [u2, 0.0, -u0], [-u1, u0, 0.0]])
         K = np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
-        F[DP, DV] = _I3 * dt
-        F[DP, DTH] = -h * RdvX
-        F[DP, DBA] = -h * dt * R
-        F[DV, DTH] = -RdvX
-        F[DV, DBA] = -R * dt
-        F[DTH, DTH] = _I3 - K + 0.5 * (K @ K)  # Exp(-dtheta), to second order
-        F[DTH, DBG] = -_I3 * dt
-        F[DB, DB] = _I3 * fb
+        # F[dp, dv] = I dt, F[dp, dtheta] = -h RdvX, F[dp, db_a] = -h dt R, F[dv, dtheta] =
+        # -RdvX, F[dv, db_a] = -R dt, F[dtheta, dtheta] = I - K + K K / 2 (Exp(-dtheta), to
+        # second order), F[dtheta, db_g] = -I dt, F[d_b, d_b] = I fb: one compiled call
+        _kernels.error_transition_blocks(F, R, RdvX, K, K @ K, float(dt), float(h), fb)
         Pn = F @ P @ F.T
         Pn.flat[::NE + 1] += self._q_diag * dt
         if self._b_var:  # its drive keeps its variance: sigma^2 (1 - exp(-2 dt / tau))
