@@ -4,7 +4,9 @@ scipy's stack of the family builders; the ar deck predictor's compiled spline an
 interpolation (`ar._spline_and_std`) against scipy's CubicHermiteSpline and numpy's interp; its
 prediction cache against the uncached prediction; the oracle's lazily sampled deck feed against
 the feed polled at every tick; the touchdown judge's compiled watch against its numpy reference;
-the loop's watched tick one `mj_step` call a step against `mujoco.rollout`."""
+the loop's watched tick one `mj_step` call a step against `mujoco.rollout`; the ship
+reference's fit against its first form; the deck guard's plane point in floats against
+np.cross."""
 
 from __future__ import annotations
 
@@ -89,6 +91,9 @@ def test_ar_spline_and_std_kernel_is_scipy_and_numpy_bit_for_bit(seed):
             sd_rate[:] = sd_rate[0]
         args = (grid, vals, ar._slopes(vals, dt), t, hz, steps, sd_pose, sd_rate)
         _same_arrays(ar._spline_and_std(*args), ar._spline_and_std_reference(*args))
+        # the horizons computed in the compiled call: numpy's clip of (t - t_state) / dt
+        _same_arrays(ar._prediction_rows(grid, vals, args[2], t, t_state, dt, n_steps, steps,
+                                         sd_pose, sd_rate), ar._spline_and_std(*args))
 
 
 def test_ar_predict_is_its_scipy_form_bit_for_bit(monkeypatch):
@@ -100,7 +105,13 @@ def test_ar_predict_is_its_scipy_form_bit_for_bit(monkeypatch):
     queries = [np.array([39.93]), np.array([p.t_valid]), np.arange(38.0, 52.0, 0.1),
                np.array([12.0, 41.0, 39.0]), np.arange(40.0, 49.0, 0.02)]
     fast = [p.predict(q) for q in queries]
-    monkeypatch.setattr(ar, "_spline_and_std", ar._spline_and_std_reference)
+
+    def rows_reference(grid, vals, slopes, t, t_state, dt, n_steps, steps, sd_pose, sd_rate):
+        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
+        return ar._spline_and_std_reference(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
+
+    monkeypatch.setattr(ar, "_prediction_rows", rows_reference)
+    p._cache.clear()  # predicted again, not the kept predictions
     for q, f in zip(queries, fast, strict=True):
         r = p.predict(q)
         for name in ("position", "euler", "velocity", "euler_rate", "acceleration",
@@ -158,6 +169,14 @@ def test_ar_predict_cache_is_the_uncached_prediction_bit_for_bit():
             r = cold.predict(q)
             for name in _PRED_FIELDS:
                 np.testing.assert_array_equal(getattr(f, name), getattr(r, name), err_msg=name)
+            # a one-time prediction asked again (kept) is the cold predictor's
+            one = warm.predict(np.array([t + 0.008]))
+            assert warm.predict(np.array([t + 0.008])) is one
+            cold._cache.clear()
+            r = cold.predict(np.array([t + 0.008]))
+            for name in _PRED_FIELDS + ("times",):
+                np.testing.assert_array_equal(getattr(one, name), getattr(r, name), err_msg=name)
+            assert one.t_valid == r.t_valid
             checked += 1
         changed += int(not np.array_equal(before.position, warm.predict(
             np.array([t + 0.004])).position))
@@ -405,3 +424,283 @@ def test_preset_landings_stepwise_are_the_rollouts(monkeypatch):
             got.append(r)
         assert got[0] == got[1]
         assert got[0]["touched_down"]
+
+
+# -- the ship reference's fit against its readable form ---------------------------------------
+
+def _fit_reference(ref, t: float):
+    """`ShipReference._fit` as first written (np.vander, a mask over every kept message, the
+    rate weights from Psi of the newest message in the window): (DeckState, var)."""
+    from heli_mj.estimation.ship_reference import _NP, _wrap
+    from heli_mj.model.dynamics import psi_matrix
+    W = ref.window_s
+    newest = ref._times[-1]
+    lo = min(t - 0.5 * W, newest - W)
+    hi = max(t + 0.5 * W, lo + W)
+    times, rows = np.array(ref._times), np.array(ref._rows)
+    idx = np.flatnonzero((times >= lo) & (times <= hi))
+    if len(idx) < _NP:
+        idx = np.arange(len(times))[-_NP:]
+    tau = times[idx] - t
+    sel = rows[idx]
+    pose = sel[:, 0:6]
+    ref_psi = pose[-1, 5]
+    pose[:, 5] = ref_psi + _wrap(pose[:, 5] - ref_psi)
+    rate = sel[:, 6:12]
+    Psi = psi_matrix(rows[idx[-1], 3:6])
+    w_rate = 1.0 / np.maximum(np.concatenate(
+        [ref._vel_var, (Psi * Psi) @ ref._omega_var]), 1e-18)
+    Ap = np.vander(tau, _NP, increasing=True)
+    Av = np.zeros_like(Ap)
+    for j in range(1, _NP):
+        Av[:, j] = j * tau ** (j - 1)
+    Gp, Gv = Ap.T @ Ap, Av.T @ Av
+    bp, bv = Ap.T @ pose, Av.T @ rate
+    N = ref._w_pose[:, None, None] * Gp + w_rate[:, None, None] * Gv
+    rhs = ref._w_pose[None, :] * bp + w_rate[None, :] * bv
+    cov = np.linalg.inv(N)
+    c = np.einsum("dij,jd->di", cov, rhs)
+    return (c[0:3, 0], c[3:6, 0], c[0:3, 1], c[3:6, 1], 2.0 * c[0:3, 2], 2.0 * c[3:6, 2]), \
+        cov[:, 0, 0]
+
+
+@pytest.mark.parametrize("order", ["arrival", "shuffled"])
+@pytest.mark.parametrize("seed", range(3))
+def test_ship_reference_fit_is_its_readable_form_bit_for_bit(order, seed):
+    """The fit's window as one slice of time-ordered messages (a mask when they came out of
+    order), the design matrices written out and the rate weights computed once per message:
+    the same pose, rates, accelerations and variances as the first form, at the tick times
+    between messages, at times far from every message and after the newest."""
+    from heli_mj.estimation.ship_reference import ShipReference
+    from heli_mj.world.deck import SinusoidDeck
+    rng = np.random.default_rng(seed)
+    deck = sea_state(5, seed=seed) if seed % 2 else SinusoidDeck(dt_pf=float(seed))
+    msgs = ShipLink(deck, ShipLinkConfig()).poll(12.0)
+    if order == "shuffled":  # a few pairs swapped: times of validity out of order
+        msgs = list(msgs)
+        for i in rng.choice(len(msgs) - 1, size=len(msgs) // 6, replace=False):
+            msgs[i], msgs[i + 1] = msgs[i + 1], msgs[i]
+    ref = ShipReference(window_s=float(rng.choice([0.4, 0.25, 0.7])))
+    n = unordered = 0
+    for m in msgs:
+        ref.add(m)
+        if not ref.ready:
+            continue
+        newest = ref.t_newest
+        ts = [newest + 0.05 + 0.004 * j for j in range(3)] + [newest - 0.2, newest - 2.9,
+                                                             newest + 1.5, newest - 40.0]
+        for t in ts:
+            ds, var = ref._fit(t)
+            fields, var_ref = _fit_reference(ref, t)
+            got = (ds.position, ds.euler, ds.velocity, ds.euler_rate, ds.acceleration,
+                   ds.euler_acc)
+            for a, b in zip(got, fields, strict=True):
+                np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(var, var_ref)
+            n += 1
+        if order == "arrival":
+            assert ref._block[3]  # the slice path
+        else:
+            unordered += int(not ref._block[3])  # the mask path
+    assert n > 1000
+    assert order == "arrival" or unordered > 100
+
+
+# -- the deck guard's plane point in floats ---------------------------------------------------
+
+def test_deck_guard_below_is_the_array_form_bit_for_bit():
+    """`DeckGuard._below` in floats against the array form with np.cross it replaced."""
+    from heli_mj.missions.landing_pilot import DeckGuard
+    from heli_mj.world.deck import DeckState
+
+    def below_reference(ds, pos):
+        n = ds.normal_up
+        r = np.array([pos[0] - ds.position[0], pos[1] - ds.position[1], 0.0])
+        r[2] = -(n[0] * r[0] + n[1] * r[1]) / n[2] if abs(n[2]) > 1e-6 else 0.0
+        return (float(ds.position[2] + r[2]),
+                float(ds.velocity[2] + np.cross(ds.omega_world, r)[2]))
+
+    rng = np.random.default_rng(5)
+    for k in range(3000):
+        eul = rng.normal(size=3) * (0.3 if k % 50 else 1.6)  # some nearly vertical decks
+        ds = DeckState(t=0.0, position=rng.normal(size=3), euler=eul,
+                       velocity=rng.normal(size=3), euler_rate=rng.normal(size=3),
+                       acceleration=np.zeros(3), euler_acc=np.zeros(3))
+        pos = rng.normal(size=3) * 3.0
+        got = DeckGuard._below(ds, pos)
+        assert got == below_reference(ds, pos)
+        assert all(type(v) is float for v in got)
+
+
+# -- the ar predictor's slopes, its link nowcast, the planned deck's memo --------------------
+
+def test_ar_slopes_are_np_gradient_then_five_points_bit_for_bit():
+    """`ar._slopes` writes np.gradient's edges out: the same values as np.gradient (second-
+    order edges, first order for two points) with the five-point interior, at every length."""
+    rng = np.random.default_rng(11)
+    for n in list(range(2, 30)) * 20:
+        v = rng.normal(size=(n, 6)) * rng.uniform(0.01, 5.0)
+        dt = float(rng.choice([0.5, 0.25, 0.1, 0.3, 0.04]))
+        ref = np.gradient(v, dt, axis=0, edge_order=2 if n > 2 else 1)
+        if n >= 5:
+            ref[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * dt)
+        np.testing.assert_array_equal(ar._slopes(v, dt), ref)
+    with pytest.raises(ValueError):
+        ar._slopes(np.zeros((1, 6)), 0.5)
+
+
+def test_ar_link_nowcast_kept_through_relative_readings_is_the_fresh_one():
+    """The nowcast before the relative readings' update is kept until the next link
+    message: after relative readings in the open bin (and in older ones), a predictor that
+    kept it predicts what one computing it afresh predicts."""
+    deck = sea_state(5, seed=1)
+    link = ShipLinkConfig()
+    msgs = ShipLink(deck, link).poll(50.0)
+    warm, cold = make_predictor("ar", link=link), make_predictor("ar", link=link)
+    for p in (warm, cold):
+        p.update_many([m for m in msgs if m.t_arrival <= 40.0])
+    late = [m for m in msgs if m.t_arrival > 40.0]
+    reused = 0
+    for i, m in enumerate(late):
+        for p in (warm, cold):
+            p.update(m)
+        for j in range(1 + i % 3):  # relative readings, most in the open bin, some older
+            tv = m.t_valid - 0.02 * j - (0.6 if j == 2 else 0.0)
+            for p in (warm, cold):
+                p.update_relative(tv, 2, float(m.position[2]) + 0.01 * j, 1e-4, 0.1)
+            memo = warm._link_nowcast
+            reused += int(memo is not None and memo[0] == warm._link_version)
+            cold._link_nowcast = None
+            tq = np.array([m.t_arrival + 0.004 * (1 + j)])
+            got, fresh = warm.predict(tq), cold.predict(tq)
+            for name in _PRED_FIELDS:
+                np.testing.assert_array_equal(getattr(got, name), getattr(fresh, name))
+            for a, b in zip(warm._nowcast(), cold._nowcast(), strict=True):
+                np.testing.assert_array_equal(a, b)
+    assert reused > 200
+
+
+def test_planned_deck_state_memo_is_the_taylor_step():
+    """A forecast's last planned state, asked again at the same time, is the state
+    `planned_deck_state` computes afresh (and a new time gives a new state)."""
+    from heli_mj.estimation.deck import PredictedDeck
+    from heli_mj.estimation.deck.relative import planned_deck_state
+    deck = sea_state(4, seed=2)
+    link = ShipLinkConfig()
+    p = make_predictor("ar", link=link)
+    p.update_many(ShipLink(deck, link).poll(45.0))
+    fc = PredictedDeck(p).forecast(np.arange(45.0, 52.0, 0.1))
+    for t in (45.3, 45.3, 45.304, 47.0, 45.304, 51.99, 60.0):
+        a = planned_deck_state(fc, t)
+        assert planned_deck_state(fc, t) is a
+        fc._taylor = None
+        b = planned_deck_state(fc, t)
+        for name in ("position", "euler", "velocity", "euler_rate", "acceleration",
+                     "euler_acc"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+        assert a.t == b.t == t
+
+
+def test_deck_state_without_init_is_the_dataclass_instance():
+    """`world.deck.deck_state` builds the instance `DeckState(...)` builds: the same fields
+    in its __dict__, equal, frozen, its derived properties the same."""
+    import dataclasses
+
+    from heli_mj.world.deck import DeckState, deck_state
+    rng = np.random.default_rng(3)
+    f = dict(t=1.25, position=rng.normal(size=3), euler=rng.normal(size=3) * 0.3,
+             velocity=rng.normal(size=3), euler_rate=rng.normal(size=3),
+             acceleration=rng.normal(size=3), euler_acc=rng.normal(size=3))
+    a, b = DeckState(**f), deck_state(**f)
+    assert type(b) is DeckState and vars(a).keys() == vars(b).keys() and a == b
+    assert all(vars(a)[k] is vars(b)[k] for k in f)
+    for name in ("R", "normal_up", "omega_body", "omega_world", "alpha_world"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        b.t = 0.0
+    assert dataclasses.replace(b, t=2.0).t == 2.0
+
+
+# -- the EKF's compiled nominal step against its plain-Python form ---------------------------
+
+def _nominal_step_reference(x, dth, dv, dt, gravity, tau):
+    """`Ekf._propagate`'s nominal state in floats as first written: (xn, aux)."""
+    import math
+    (p0, p1, p2, v0, v1, v2, w, x1, y1, z1, bg0, bg1, bg2, ba0, ba1, ba2,
+     db0, db1, db2) = x.tolist()
+    a0, a1, a2 = (dth[0] - bg0 * dt, dth[1] - bg1 * dt, dth[2] - bg2 * dt)
+    u0, u1, u2 = (dv[0] - ba0 * dt, dv[1] - ba1 * dt, dv[2] - ba2 * dt)
+    r00, r01, r02 = 1 - 2 * (y1 * y1 + z1 * z1), 2 * (x1 * y1 - w * z1), 2 * (x1 * z1 + w * y1)
+    r10, r11, r12 = 2 * (x1 * y1 + w * z1), 1 - 2 * (x1 * x1 + z1 * z1), 2 * (y1 * z1 - w * x1)
+    r20, r21, r22 = 2 * (x1 * z1 - w * y1), 2 * (y1 * z1 + w * x1), 1 - 2 * (x1 * x1 + y1 * y1)
+    n0 = r00 * u0 + r01 * u1 + r02 * u2
+    n1 = r10 * u0 + r11 * u1 + r12 * u2
+    n2 = r20 * u0 + r21 * u1 + r22 * u2 + gravity * dt
+    ang = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    c, sn = (math.cos(0.5 * ang), math.sin(0.5 * ang) / ang) if ang > 1e-12 else (1.0, 0.5)
+    e1, e2, e3 = sn * a0, sn * a1, sn * a2
+    qw = w * c - x1 * e1 - y1 * e2 - z1 * e3
+    qx = w * e1 + x1 * c + y1 * e3 - z1 * e2
+    qy = w * e2 - x1 * e3 + y1 * c + z1 * e1
+    qz = w * e3 + x1 * e2 - y1 * e1 + z1 * c
+    qn = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    fb = math.exp(-dt / tau)
+    xn = np.array([p0 + (v0 + 0.5 * n0) * dt, p1 + (v1 + 0.5 * n1) * dt,
+                   p2 + (v2 + 0.5 * n2) * dt,
+                   v0 + n0, v1 + n1, v2 + n2, qw * qn, qx * qn, qy * qn, qz * qn,
+                   bg0, bg1, bg2, ba0, ba1, ba2, fb * db0, fb * db1, fb * db2])
+    return xn, np.array([r00, r01, r02, r10, r11, r12, r20, r21, r22, u0, u1, u2, a0, a1, a2,
+                         fb])
+
+
+def test_ekf_nominal_step_kernel_is_the_float_form_bit_for_bit():
+    """`estimation._kernels.nominal_step` against the floats it replaced, over random states
+    (unit quaternions, biases, a deck error), IMU increments from tiny (the small-angle
+    branch) to large, and interval lengths: the same bits (signed zeros included)."""
+    from heli_mj.estimation import _kernels
+    rng = np.random.default_rng(7)
+    for k in range(20000):
+        x = rng.normal(size=19) * rng.choice([1e-3, 1.0, 30.0])
+        q = rng.normal(size=4)
+        x[6:10] = q / np.linalg.norm(q)
+        scale = float(rng.choice([0.0, 1e-15, 1e-9, 1e-4, 0.05, 2.0]))
+        dth, dv = rng.normal(size=3) * scale, rng.normal(size=3) * rng.uniform(0, 0.2)
+        if k % 3 == 0:
+            x[10:13] = 0.0  # no gyro bias: an exact-zero increment is possible
+        dt = float(rng.choice([0.01, 0.009999999999996234, 0.004, 1e-3, 0.0021]))
+        tau = float(rng.choice([0.2, 0.5, 3.0]))
+        xn, aux = np.empty(19), np.empty(_kernels.N_AUX)
+        _kernels.nominal_step(x, float(dth[0]), float(dth[1]), float(dth[2]), float(dv[0]),
+                              float(dv[1]), float(dv[2]), dt, 9.81, tau, xn, aux)
+        ref_xn, ref_aux = _nominal_step_reference(x, dth, dv, dt, 9.81, tau)
+        assert xn.tobytes() == ref_xn.tobytes()
+        assert aux.tobytes() == ref_aux.tobytes()
+
+
+def test_ekf_error_transition_kernel_is_the_array_form_bit_for_bit():
+    """`estimation._kernels.error_transition_blocks` against the numpy block assignments it
+    replaced: the same F, bit for bit (signed zeros included), from a fresh buffer and from
+    one already written."""
+    from heli_mj.estimation import _kernels
+    from heli_mj.estimation.ekf import DB, DBA, DBG, DP, DTH, DV, NE
+    rng = np.random.default_rng(8)
+    I3 = np.eye(3)
+    F_fast, F_ref = np.eye(NE), np.eye(NE)
+    for _ in range(3000):
+        r = rng.normal(size=9)
+        R = np.array([r[0:3], r[3:6], r[6:9]])
+        u, a = rng.normal(size=3) * 0.1, rng.normal(size=3) * rng.choice([0.0, 1e-6, 0.05])
+        RdvX = R @ np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+        K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        dt = float(rng.choice([0.01, 0.009999999999996234, 0.004]))
+        h, fb = 0.5 * dt, float(np.exp(-dt / 0.2))
+        _kernels.error_transition_blocks(F_fast, R, RdvX, K, K @ K, dt, h, fb)
+        F_ref[DP, DV] = I3 * dt
+        F_ref[DP, DTH] = -h * RdvX
+        F_ref[DP, DBA] = -h * dt * R
+        F_ref[DV, DTH] = -RdvX
+        F_ref[DV, DBA] = -R * dt
+        F_ref[DTH, DTH] = I3 - K + 0.5 * (K @ K)
+        F_ref[DTH, DBG] = -I3 * dt
+        F_ref[DB, DB] = I3 * fb
+        assert F_fast.tobytes() == F_ref.tobytes()

@@ -95,9 +95,15 @@ class ARPredictor(BinnedPredictor):
         self._rel: dict[int, np.ndarray] = {}
         # what `predict` builds from the filter alone (the nowcast, the forecast grid, the
         # spline's knots), kept until the next measurement: a loop asks for the deck at every
-        # control tick (250 Hz), the link brings a message 25 times a second
+        # control tick (250 Hz), the link brings a message 25 times a second; and the
+        # predictions at one time, by its bytes (the filter's nowcast and the pilot's deck guard
+        # ask for the same tick's deck)
         self._version = 0
         self._cache: dict = {}
+        # the nowcast before the relative readings' update (`_nowcast`), kept until the next
+        # link message: a relative reading changes only that last update
+        self._link_version = 0
+        self._link_nowcast: tuple | None = None
 
     # -- DeckPredictor -----------------------------------------------------------
     @property
@@ -106,6 +112,7 @@ class ARPredictor(BinnedPredictor):
 
     def update(self, msg) -> None:
         self._version += 1
+        self._link_version += 1
         super().update(msg)
 
     def _on_bins_closed(self, closed: int) -> None:
@@ -162,21 +169,31 @@ class ARPredictor(BinnedPredictor):
             cache.clear()
             cache["version"] = self._version
             cache["nowcast"] = self._nowcast()
+        one = t.tobytes() if len(t) == 1 else None
+        if one is not None:
+            hit = cache.get(one)
+            if hit is not None:
+                return hit
         x0, P0, t_state = cache["nowcast"]
-        n_steps = int(math.ceil(max(float(t.max()) - t_state, 0.0) / dt)) + 2
+        t_max = float(t[0]) if one is not None else float(t.max())
+        n_steps = int(math.ceil(max(t_max - t_state, 0.0) / dt)) + 2
         base = cache.get(n_steps)
         if base is None:
             base = cache[n_steps] = self._forecast_base(x0, P0, t_state, n_steps)
         grid, vals, slopes, steps, sd_pose, sd_rate = base
-        hz = np.clip((t - t_state) / dt, 0.0, float(n_steps))
-        pose, rate, acc, pose_std, rate_std = _spline_and_std(
-            grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
-        early = t < grid[0]
-        if np.any(early):  # before the spline's data: the window's bins, linearly
+        # the spline and the sigmas at the horizons np.clip((t - t_state) / dt, 0, n_steps)
+        pose, rate, acc, pose_std, rate_std = _prediction_rows(
+            grid, vals, slopes, t, t_state, dt, n_steps, steps, sd_pose, sd_rate)
+        if (t[0] < grid[0]) if one is not None else np.any(t < grid[0]):
+            # before the spline's data: the window's bins, linearly
+            early = t < grid[0]
             tb, yb, ok = self.bins.t, self.bins.y, self.bins.count > 0
             for j in range(6):
                 pose[early, j] = np.interp(t[early], tb[ok], yb[ok, j])
-        return DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
+        out = DeckPrediction.from_dofs(t, self.t_valid, pose, rate, acc, pose_std, rate_std)
+        if one is not None and len(cache) < 256:  # bounded through a long link outage
+            cache[one] = out
+        return out
 
     def _forecast_base(self, x0: np.ndarray, P0: np.ndarray, t_state: float, n_steps: int):
         """The forecast `n_steps` grid steps on from the nowcast (x0, P0 at t_state): the
@@ -229,15 +246,21 @@ class ARPredictor(BinnedPredictor):
         """The filtered state moved to the bin still filling and updated with it (a copy; the
         bin enters the filter for good when it closes), and its grid time."""
         assert self._x is not None and self._P is not None
-        x, P, t_state = self._x, self._P, self._t
-        ob = self.bins.open_bin()
-        if ob is not None and ob[0] > self._t + 0.5 * self.config.dt_s:
-            tc, count, y, _ = ob
-            while t_state < tc - 0.5 * self.config.dt_s:  # bins lost in between: propagate
-                x, P = self._propagate(x, P)
-                t_state += self.config.dt_s
-            x, P = self._kf_update(x, P, y, self._bin_noise(count))
-            x, P = self._rel_update(x, P, int(round(tc / self.config.dt_s - 0.5)))
+        memo = self._link_nowcast
+        if memo is None or memo[0] != self._link_version:
+            x, P, t_state, k = self._x, self._P, self._t, None
+            ob = self.bins.open_bin()
+            if ob is not None and ob[0] > self._t + 0.5 * self.config.dt_s:
+                tc, count, y, _ = ob
+                while t_state < tc - 0.5 * self.config.dt_s:  # bins lost in between
+                    x, P = self._propagate(x, P)
+                    t_state += self.config.dt_s
+                x, P = self._kf_update(x, P, y, self._bin_noise(count))
+                k = int(round(tc / self.config.dt_s - 0.5))
+            memo = self._link_nowcast = (self._link_version, x, P, t_state, k)
+        _, x, P, t_state, k = memo
+        if k is not None:  # the open bin's relative readings (`update_relative`)
+            x, P = self._rel_update(x, P, k)
         return x, P, t_state
 
     def _bin_noise(self, count: int) -> np.ndarray:
@@ -334,9 +357,25 @@ class ARPredictor(BinnedPredictor):
 
 def _slopes(v: np.ndarray, dt: float) -> np.ndarray:
     """Time derivative at the points of a uniform grid: the five-point central difference
-    (error (w dt)^4 / 30 of a component at w), lower order at the two points at each end."""
-    d = np.gradient(v, dt, axis=0, edge_order=2 if len(v) > 2 else 1)
-    if len(v) >= 5:
+    (error (w dt)^4 / 30 of a component at w), lower order at the two points at each end:
+    there, `np.gradient(v, dt, axis=0, edge_order=2)` (1 for two points), its operations
+    written out (its per-call cost dominated the forecast of a tick's time)."""
+    n = len(v)
+    if n < 2:
+        return np.gradient(v, dt, axis=0)  # (raises: too few points)
+    d = np.empty_like(v)
+    if n > 2:
+        d[1] = (v[2] - v[0]) / (2.0 * dt)  # np.gradient's interior
+        d[-2] = (v[-1] - v[-3]) / (2.0 * dt)
+        # (its other interior points are replaced by the five-point difference below)
+        a, b, c = -1.5 / dt, 2.0 / dt, -0.5 / dt  # its second-order edges
+        d[0] = a * v[0] + b * v[1] + c * v[2]
+        a, b, c = 0.5 / dt, -2.0 / dt, 1.5 / dt
+        d[-1] = a * v[-3] + b * v[-2] + c * v[-1]
+    else:
+        d[0] = (v[1] - v[0]) / dt
+        d[-1] = (v[-1] - v[-2]) / dt
+    if n >= 5:
         d[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * dt)
     return d
 
@@ -419,3 +458,19 @@ def _spline_and_std(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate):
             pose_std[a, j] = _interp_at(hz[a], steps, sd_pose, j)
             rate_std[a, j] = _interp_at(hz[a], half, sd_rate, j)
     return pose, rate, acc, pose_std, rate_std
+
+
+@njit(cache=True)
+def _prediction_rows(grid, vals, slopes, t, t_state, dt, n_steps, steps, sd_pose, sd_rate):
+    """`_spline_and_std` at the horizons hz = np.clip((t - t_state) / dt, 0, n_steps) in
+    grid steps, the horizons computed here as numpy computes them (the difference, the
+    quotient, then the clip's max and min: t is finite): `ARPredictor.predict`'s one
+    compiled call."""
+    nt = t.shape[0]
+    hz = np.empty(nt)
+    hi = float(n_steps)
+    for a in range(nt):
+        h = (t[a] - t_state) / dt
+        h = h if h > 0.0 else 0.0
+        hz[a] = h if h < hi else hi
+    return _spline_and_std(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate)
