@@ -249,6 +249,14 @@ def given_options(args: argparse.Namespace) -> list[str]:
     return [_FLAGS[k] for k in vars(args) if k in _FLAGS]
 
 
+def refuse_stray(flags: Sequence[str], only_to: str, fix: str) -> None:
+    """One line refusing options that would be ignored here: "--a, --b apply only to
+    `only_to`: `fix`" (nothing when `flags` is empty)."""
+    if flags:
+        raise ConfigError(f"{', '.join(flags)} {'applies' if len(flags) == 1 else 'apply'} "
+                          f"only to {only_to}: {fix}")
+
+
 def add_preset_options(p: argparse.ArgumentParser, default: str | None = None,
                        default_help: str | None = None) -> None:
     """`--config FILE.toml` (a scenario file), `--preset`, the sensing switches `--sensing`,

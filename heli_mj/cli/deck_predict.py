@@ -10,26 +10,28 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_mj.cli.common import emit, finite, int_arg
+from heli_mj.cli.common import emit, finite, int_arg, refuse_stray
 from heli_mj.errors import ConfigError
 
 DECKS = ("sinusoid", "seastate")
 # observation and evaluation spans (s) per deck: eq. 6.1 is judged after 20 s of observation
 DEFAULT_OBSERVE = {"sinusoid": 20.0, "seastate": 120.0}
 DEFAULT_DURATION = {"sinusoid": 10.0, "seastate": 300.0}
-# the sea-state deck's settings when not given (refused on eq. 6.1's deck)
-SEA_DEFAULTS = {"sea_state": 4, "ship": "patrol", "wave_heading": 150.0}
 
 
-def _deck(args):
-    if args.deck == "sinusoid":
-        from heli_mj.world.deck import SinusoidDeck
+# the sea-state deck's options -> `DeckSpec` fields (refused on eq. 6.1's deck)
+_SEA_OPTIONS = (("--sea-state", "sea_state", "sea_state"), ("--ship", "ship", "ship"),
+                ("--wave-heading", "wave_heading", "heading_deg"))
 
-        return SinusoidDeck()
-    from heli_mj.world.seastate import sea_state
 
-    return sea_state(args.sea_state, heading_deg=args.wave_heading, seed=args.seed,
-                     ship=args.ship)
+def _deck_spec(args):
+    """The deck as `DeckSpec` (its defaults for the sea-state options not given), the seed
+    the link's and the waves'."""
+    from heli_mj.missions.scenario import DeckSpec
+
+    given = {field: getattr(args, opt) for _, opt, field in _SEA_OPTIONS
+             if getattr(args, opt) is not None}
+    return DeckSpec(model=args.deck, seed=args.seed, **given)
 
 
 def cmd_deck_predict(args) -> int:
@@ -41,23 +43,19 @@ def cmd_deck_predict(args) -> int:
         raise ConfigError(f"--plot {args.plot}: the file name must end in .png")
     if args.plot is not None and not Path(args.plot).resolve().parent.is_dir():
         raise ConfigError(f"--plot {args.plot}: folder {Path(args.plot).parent} does not exist")
-    stray = [f for f, v in (("--sea-state", args.sea_state), ("--ship", args.ship),
-                            ("--wave-heading", args.wave_heading)) if v is not None]
-    if stray and args.deck != "seastate":
-        raise ConfigError(f"{', '.join(stray)} {'applies' if len(stray) == 1 else 'apply'} "
-                          "only to a sea-state deck: add --deck seastate")
-    for k, v in SEA_DEFAULTS.items():
-        if getattr(args, k) is None:
-            setattr(args, k, v)
-    deck = _deck(args)
+    if args.deck != "seastate":
+        refuse_stray([flag for flag, opt, _ in _SEA_OPTIONS if getattr(args, opt) is not None],
+                     "a sea-state deck", "add --deck seastate")
+    spec = _deck_spec(args)
+    deck = spec.build()
     link = ShipLinkConfig(seed=args.seed)
     predictor = make_predictor(args.predictor, deck=deck, link=link)
     observe = args.observe if args.observe is not None else DEFAULT_OBSERVE[args.deck]
     duration = args.duration if args.duration is not None else DEFAULT_DURATION[args.deck]
     r = evaluate(deck, predictor, link, observe_s=observe, duration_s=duration)
-    r["deck"] = args.deck if args.deck == "sinusoid" else f"seastate {args.sea_state}"
+    r["deck"] = args.deck if args.deck == "sinusoid" else f"seastate {spec.sea_state}"
     if args.deck == "seastate":
-        r["ship"], r["wave_heading_deg"] = args.ship, args.wave_heading
+        r["ship"], r["wave_heading_deg"] = spec.ship, spec.heading_deg
     r["seed"] = args.seed
     if args.plot is not None:
         from heli_mj.io.deck_prediction_plot import plot_prediction_error

@@ -17,6 +17,7 @@ from heli_mj.cli.common import (
     int_arg,
     params,
     progress_bar,
+    refuse_stray,
     scenario,
     size_arg,
 )
@@ -42,10 +43,7 @@ def cmd_land(args) -> int:
     if not args.live:
         stray = [f for f, v in (("--port", args.port), ("--realtime", args.realtime or None),
                                 ("--live-wait", args.live_wait)) if v is not None]
-        if stray:
-            raise ConfigError(f"{', '.join(stray)} "
-                              f"{'applies' if len(stray) == 1 else 'apply'} only to a live "
-                              "run: add --live")
+        refuse_stray(stray, "a live run", "add --live")
     o = scenario(args, outputs=_outputs_given(args)).outputs
     if args.replay:  # the row's own config, deck, gust and helicopter parameters
         ignored = given_options(args) + (["--params"] if args.params else []) + (
@@ -61,14 +59,10 @@ def cmd_land(args) -> int:
         cfg, deck, wind, heli = inp.cfg, inp.deck, inp.wind, inp.params
     else:
         sc = scenario(args)
-        sea_only = [f for k, f in (("deckspec_sea_state", "--sea-state"),
-                                   ("deckspec_heading_deg", "--wave-heading"),
-                                   ("deckspec_seed", "--deck-seed"), ("deckspec_ship", "--ship"))
-                    if k in vars(args)]
-        if sea_only and sc.deck.model != "seastate":
-            raise ConfigError(f"{', '.join(sea_only)} "
-                              f"{'applies' if len(sea_only) == 1 else 'apply'} only to a "
-                              "sea-state deck: add --deck seastate")
+        if sc.deck.model != "seastate":
+            typed = set(given_options(args))
+            refuse_stray([f for f in ("--sea-state", "--wave-heading", "--deck-seed", "--ship")
+                          if f in typed], "a sea-state deck", "add --deck seastate")
         cfg = sc.landing
         deck = sc.deck.build(cfg.dt_pf)
         wind = sc.gust.build()
