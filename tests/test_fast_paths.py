@@ -139,18 +139,23 @@ _PRED_FIELDS = ("position", "euler", "velocity", "euler_rate", "acceleration", "
                 "position_std", "euler_std", "velocity_std", "euler_rate_std")
 
 
+def _warm_and_cold_ar(deck, until_s: float):
+    """Two `ar` predictors fed the same link messages of `deck` up to 40 s, and the link's
+    messages after it up to `until_s`: the one to be asked at every tick and its twin."""
+    link = ShipLinkConfig()
+    msgs = ShipLink(deck, link).poll(until_s)
+    warm, cold = make_predictor("ar", link=link), make_predictor("ar", link=link)
+    for p in (warm, cold):
+        p.update_many([m for m in msgs if m.t_arrival <= 40.0])
+    return warm, cold, [m for m in msgs if m.t_arrival > 40.0]
+
+
 def test_ar_predict_cache_is_the_uncached_prediction_bit_for_bit():
     """`ARPredictor.predict` keeps its nowcast and forecast grid until the next measurement
     (`update` or `update_relative`). A predictor asked at every tick, between messages and
     relative readings, predicts exactly what one asked only then (its cache cold) predicts,
     and a measurement between two identical queries changes the answer."""
-    deck = sea_state(4, seed=3)
-    link = ShipLinkConfig()
-    msgs = ShipLink(deck, link).poll(60.0)
-    warm, cold = make_predictor("ar", link=link), make_predictor("ar", link=link)
-    for p in (warm, cold):
-        p.update_many([m for m in msgs if m.t_arrival <= 40.0])
-    late = [m for m in msgs if m.t_arrival > 40.0]
+    warm, cold, late = _warm_and_cold_ar(sea_state(4, seed=3), 60.0)
     checked = changed = 0
     for i, m in enumerate(late):
         for p in (warm, cold):
@@ -553,13 +558,7 @@ def test_ar_link_nowcast_kept_through_relative_readings_is_the_fresh_one():
     """The nowcast before the relative readings' update is kept until the next link
     message: after relative readings in the open bin (and in older ones), a predictor that
     kept it predicts what one computing it afresh predicts."""
-    deck = sea_state(5, seed=1)
-    link = ShipLinkConfig()
-    msgs = ShipLink(deck, link).poll(50.0)
-    warm, cold = make_predictor("ar", link=link), make_predictor("ar", link=link)
-    for p in (warm, cold):
-        p.update_many([m for m in msgs if m.t_arrival <= 40.0])
-    late = [m for m in msgs if m.t_arrival > 40.0]
+    warm, cold, late = _warm_and_cold_ar(sea_state(5, seed=1), 50.0)
     reused = 0
     for i, m in enumerate(late):
         for p in (warm, cold):
