@@ -88,6 +88,9 @@ _I3 = np.eye(3)
 _E3 = np.array([0.0, 0.0, 1.0])
 KINDS = ("gnss", "rtk", "heading", "altimeter", "vision")  # the corrections it understands
 DECK_KINDS = ("rtk", "altimeter", "vision")  # those that need the deck's pose
+# the altimeter reading is used only when its beam meets the deck plane at more than 11.5 deg
+# (the cosine between the beam and the deck normal above this)
+ALTIMETER_MIN_COS = 0.2
 
 
 def _skew(v) -> np.ndarray:
@@ -470,7 +473,7 @@ class Ekf:
             n = deck.R[:, 2]
             d = R[:, 2]
             D = float(n @ d)
-            if D < 0.2:  # beam nearly parallel to the deck: the model is too nonlinear
+            if D < ALTIMETER_MIN_COS:  # beam nearly parallel to the deck: too nonlinear
                 return None
             N = float(n @ (deck.position - ps - R @ lever))
             y = m.value - N / D

@@ -62,8 +62,7 @@ import numpy as np
 
 from heli_mj._jit import njit
 from heli_mj.errors import ConfigError
-
-_I3 = np.eye(3)
+from heli_mj.estimation.ekf import ALTIMETER_MIN_COS
 
 
 class AveragedForecast:
@@ -231,7 +230,7 @@ class RelativeVelocityFilter:
             rho = float(m.value[0])
             n = Rd[:, 2]
             D = float(n @ R[:, 2])
-            if not math.isfinite(rho) or D < 0.2:
+            if not math.isfinite(rho) or D < ALTIMETER_MIN_COS:
                 return
             var = (float(m.covariance[0, 0]) if m.covariance is not None
                    else self.altimeter_var)
