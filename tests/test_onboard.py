@@ -414,6 +414,20 @@ def test_the_observed_pad_is_the_inverse_variance_mean_of_filter_and_predictor()
     assert d.t == 1.0
 
 
+def test_the_descent_on_estimates_does_not_chatter(realistic_run):
+    """Receding replanning from the EKF's estimate at 10 Hz: each plan starts where the noisy
+    estimate says, and the continued reference takes that start as a step of its position
+    (`LandingConfig.replan_shift`), not as an input to its filter (an acceleration spike fed
+    forward at every replan). Measured on this landing's descent: the commanded flapping's
+    spread 1.3 / 0.6 deg with the shift, 4.6 / 4.3 deg without (spikes of +-20 deg)."""
+    r, _, _, commands = realistic_run
+    t_td = r["t_touchdown"]
+    u = np.array([c for t, c in commands if c is not None and 6.5 < t < t_td - 0.3])
+    assert len(u) > 1000
+    spread = np.degrees(u[:, :2].std(axis=0))
+    assert np.all(spread < 2.5), spread
+
+
 def test_the_trace_keeps_the_estimation_errors_and_plots_them(realistic_run):
     """`heli_mj.io.trace.estimation_errors`: the onboard sensing's errors as arrays (what a
     `TraceSink` keeps after a realistic run, for landing.png's estimation panel); their RMS over

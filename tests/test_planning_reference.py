@@ -94,3 +94,30 @@ def test_butterworth_propagator_is_the_filter():
     state = E[-1] @ np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(state[0], y, atol=1e-12)
     assert not E.flags.writeable
+
+
+def test_continued_reference_shifted_to_a_replan_start_keeps_its_acceleration():
+    """Receding replanning from a noisy estimate: a plan starting 3 cm off the old reference.
+    Continued with `continue_shift` the new reference is the old one moved by the offset
+    (the filter is linear: same velocity and acceleration); continued unshifted, the filter is
+    driven by the whole offset, y'' = w^2 (u - y): 1600 m/s^2 per metre at 40 rad/s."""
+    import dataclasses
+
+    old_plan = plans()[1.5]
+    old = old_plan.reference(hold="hermite")
+    k0 = 12  # the replan at the 12th sample
+    d = np.array([0.03, -0.02, 0.01])
+    x = old_plan.x[k0:].copy()
+    x[:, :3] += d
+    new_plan = dataclasses.replace(old_plan, t=old_plan.t[k0:], x=x, u=old_plan.u[k0:],
+                                   x0=x[0])
+    shifted = new_plan.reference(hold="hermite", continue_from=old, continue_shift=True)
+    t = np.linspace(new_plan.t0, new_plan.t_end - 0.1, 200)
+    np.testing.assert_allclose(shifted.pos(t), old.pos(t) + d, atol=1e-9)
+    np.testing.assert_allclose(shifted.vel(t), old.vel(t), atol=1e-9)
+    np.testing.assert_allclose(shifted.acc(t), old.acc(t), atol=1e-7)
+    plain = new_plan.reference(hold="hermite", continue_from=old)
+    t0 = new_plan.t0 - np.sqrt(2.0) / 40.0  # the filter's start (the lead's 35 ms before t0)
+    np.testing.assert_allclose(plain.pos(t0), old.pos(t0), atol=1e-9)  # the old position ...
+    jump = plain.acc(t0) - old.acc(t0)
+    np.testing.assert_allclose(jump, 1600.0 * d, rtol=1e-6)  # ... and a step in acceleration

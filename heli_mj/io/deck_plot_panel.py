@@ -104,9 +104,10 @@ def draw_deck_panel(ax, trace, rec: DeckPredictionRecorder) -> None:
     ax.set_ylabel("heave up (m)")
     ax2.set_ylabel("roll, pitch (deg)")
     ax.set_xlabel("time (s)")
-    ax.set_title("deck: actual (solid) and predicted (dotted: one touchdown horizon before, "
-                 "band +-2 sigma; dashed: each attempt's prediction to its t_m)", fontsize=11,
-                 loc="left")
+    # two lines: on one, the title ran over the next panel's
+    ax.set_title("deck: actual (solid), predicted one touchdown horizon before\n"
+                 "(dotted, band +-2 sigma), each attempt's prediction to its t_m (dashed)",
+                 fontsize=10, loc="left")
     ax.grid(True, alpha=0.35)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()

@@ -132,7 +132,8 @@ class LandingPilot(BasePilot):
         self.plan = plan
         self.plans.append((self.phase, plan.t.copy(), plan.x[:, 0:3].copy()))
         prev = self.ref_fn if continuous and hasattr(self.ref_fn, "sample") else None
-        self.ref_fn = plan.reference(hold=self.cfg.reference_hold, continue_from=prev)
+        self.ref_fn = plan.reference(hold=self.cfg.reference_hold, continue_from=prev,
+                                     continue_shift=prev is not None and self.cfg.replan_shift)
         self._report.plan = (plan.t, plan.x[:, 0:3])
 
     def _solve(self, fn, *a, **kw) -> Plan:

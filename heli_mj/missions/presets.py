@@ -68,13 +68,15 @@ REALISTIC_PREDICTOR = "ar"  # the deck predictor of the realistic presets (measu
 # slides; in the wind over a tilted deck a rotor at flat pitch still lifts)
 HOLD_DOWN = 30.0  # N, within the realistic collective's negative pitch (model.actuators)
 REALISTIC_LANDING = {"planner": "receding", "max_time": 300.0, "max_wait_s": 240.0,
-                     "hold_down": HOLD_DOWN}
+                     "hold_down": HOLD_DOWN, "replan_shift": True}
 # the realistic presets' deck prediction: `ar`, and the landing moment chosen under the deck
 # limits whatever the predictor (`--predictor oracle` then differs only in the prediction)
 REALISTIC_PREDICTION = DeckPredictionConfig(predictor=REALISTIC_PREDICTOR, decision="uncertain")
 # realistic_air replans from its own reference: through the lagging rotor the loop closed
 # through the planner on the measured state is unstable (README, "Air and actuators in the loop")
-REALISTIC_AIR_LANDING = {"replan_from": "reference"}
+# (its plans start on its own reference, so the reference's shift at a replan
+# (`LandingConfig.replan_shift`) is only the hold's rounding: off, its figures unchanged)
+REALISTIC_AIR_LANDING = {"replan_from": "reference", "replan_shift": False}
 # the realistic presets' weight-on-skids switches: the pilot's touchdown (its cut and
 # hold-down) on the first reading above the threshold. A skid grazing the deck touches it in
 # single physics steps (measured: a 10-18 N contact in one step of three for 80 ms), which a

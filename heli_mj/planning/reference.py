@@ -206,6 +206,7 @@ def plan_reference(
     press_depth: float = 0.3,
     lead: bool = True,
     continue_from: PlanReference | None = None,
+    continue_shift: bool = False,
 ) -> PlanReference:
     """Continuous references: hold of the plan's samples + 2nd-order Butterworth (6.2.1).
 
@@ -236,6 +237,13 @@ def plan_reference(
     continue_from: a previous reference whose filter state at this plan's start is taken
       as the initial state (receding-horizon replanning: the reference stays smooth across
       replans instead of restarting in the new plan's steady state).
+    continue_shift: with `continue_from`, the continued position state is moved by the step
+      of the filter's input at t0 (the new plan's start minus the old reference's held input
+      there), so the filter keeps its lag u - y and its velocity: the reference's position
+      steps with the plan's start, its acceleration stays continuous. Unshifted, a plan that
+      starts off the old reference (replanned from a noisy estimate) drives the filter with
+      the whole offset: y'' = w^2 (u - y) is 1600 m/s^2 per metre at 40 rad/s, a 3 cm
+      estimate error a 48 m/s^2 acceleration spike fed forward at every replan.
 
     Raises PlanError for a failed plan, a dt that does not divide T_s, an unknown hold, or
     after="deck" without a deck.
@@ -283,6 +291,10 @@ def plan_reference(
         old = continue_from.sample(float(plan.t0 - tau))
         X[0, 0] = np.concatenate([old[0:3], old[9:12]])
         X[0, 1] = np.concatenate([old[3:6], old[12:15]])
+        if continue_shift:
+            # the old filter's input at t0 from its equation: u = (y'' + a2 y + a1 y') / b0
+            u_old = (old[6:9] + a2 * old[0:3] + a1 * old[3:6]) / b0
+            X[0, 0, :3] = old[0:3] + (p[0, :3] - u_old)
     for k in range(K):
         X[k + 1] = Phi[-1] @ X[k] + Gam[-1] @ w[k]
     Xf = (np.matmul(Phi[None, :-1], X[:-1, None]) + np.matmul(Gam[None, :-1], w[:, None]))
