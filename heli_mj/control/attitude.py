@@ -63,6 +63,25 @@ class FlapModel:
         self.state = self.ad * s + self.bd * np.asarray(ab, dtype=float)
 
 
+@lru_cache(maxsize=16)
+def _design(params: HeliParams, poles: tuple[float, ...], flap_lag: float):
+    """The attitude loop's model, gain and hover equilibrium for one parameter set, pole set
+    and flapping lag (cached: every landing of a campaign builds a cascade; the arrays are
+    read-only and shared): (A_rigid, B_rigid, A, B, L, u_att,0 at T_M = m g)."""
+    A_rigid, B_rigid = attitude_model(params)
+    A, B = (augment_flap_lag(A_rigid, B_rigid, flap_lag) if flap_lag > 0
+            else (A_rigid, B_rigid))
+    if len(poles) != A.shape[0]:
+        raise ConfigError(f"attitude poles {poles}: need {A.shape[0]} "
+                          f"(flap_lag={flap_lag:g} s)")
+    L = place_poles(A, B, np.asarray(poles, dtype=float)).gain_matrix  # eq. 4.17
+    u0_mg = attitude_equilibrium(params, params.m * params.g)  # eq. 4.9
+    out = (A_rigid, B_rigid, A, B, L, u0_mg)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 class AttitudeController:
     """u_att = u_att,0(T_M) + u_f - L S with S = (Theta - Theta_ref, omega - omega_ref).
 
@@ -88,17 +107,10 @@ class AttitudeController:
         self.params = params
         self.poles = np.asarray(poles, dtype=float)
         self.flap_lag = float(flap_lag)
-        self.A_rigid, self.B_rigid = attitude_model(params)
-        self.A, self.B = (augment_flap_lag(self.A_rigid, self.B_rigid, self.flap_lag)
-                          if self.flap_lag > 0 else (self.A_rigid, self.B_rigid))
-        if len(self.poles) != self.A.shape[0]:
-            raise ConfigError(f"attitude poles {tuple(self.poles.tolist())}: need "
-                              f"{self.A.shape[0]} (flap_lag={self.flap_lag:g} s)")
-        self.L = place_poles(self.A, self.B, self.poles).gain_matrix  # eq. 4.17
+        (self.A_rigid, self.B_rigid, self.A, self.B, self.L,
+         self.u0_mg) = _design(params, tuple(self.poles.tolist()), self.flap_lag)
         self.feedforward = feedforward
         self.schedule_trim = schedule_trim
-        mg = params.m * params.g
-        self.u0_mg = attitude_equilibrium(params, mg)  # eq. 4.9
         # equilibrium (a, b, T_T) on a grid of T_M, interpolated each call
         self._tm_grid, self._u0_grid = _equilibrium_grid(params)
         self._Bw = self.B_rigid[3:6]  # rows of omega_dot (eq. 4.27)

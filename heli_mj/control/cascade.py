@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.signal import cont2discrete, tf2ss
@@ -112,14 +113,26 @@ def cascade_for(realistic_actuators: bool) -> CascadeConfig:
     return REALISTIC_CASCADE if realistic_actuators else CascadeConfig()
 
 
+@lru_cache(maxsize=16)
+def _differentiator(dt: float, T: float):
+    """s / (1 + T s)^2 in state space, continuous and bilinear-discretized at dt (cached:
+    every landing builds a cascade; the arrays are read-only and shared):
+    (A, B, C, A_d, B_d, C_d, D_d)."""
+    A, B, C, D = tf2ss([1.0, 0.0], [T * T, 2 * T, 1.0])
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="bilinear")
+    out = (A, B, C, Ad, Bd[:, 0], Cd[0])
+    for a in out:
+        a.setflags(write=False)
+    return (*out, float(Dd[0, 0]))
+
+
 class Differentiator:
     """s / (1 + T s)^2 per channel, discretized with scipy (bilinear) at the control rate."""
 
     def __init__(self, dt: float, T: float, n: int = 3):
-        A, B, C, D = tf2ss([1.0, 0.0], [T * T, 2 * T, 1.0])
-        Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), dt, method="bilinear")
-        self.Ad, self.Bd, self.Cd, self.Dd = Ad, Bd[:, 0], Cd[0], float(Dd[0, 0])
-        self.A_c, self.B_c, self.C_c = A, B, C  # continuous form (for the eq. 5.10 analysis)
+        (self.A_c, self.B_c, self.C_c,  # continuous form (for the eq. 5.10 analysis)
+         self.Ad, self.Bd, self.Cd, self.Dd) = _differentiator(float(dt), float(T))
+        A = self.A_c
         self.z = np.zeros((n, A.shape[0]))
         self.started = False
 

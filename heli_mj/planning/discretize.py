@@ -6,6 +6,7 @@ plus the batched rotation R(Theta) and its Jacobian used by the clearance rows.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import expm
@@ -49,14 +50,10 @@ class DiscreteModel:
 
     @classmethod
     def at_hover(cls, params: HeliParams, Ts: float) -> DiscreteModel:
-        """Linearize `params` at the exact hover trim and discretize with sampling period Ts."""
-        A, B, tr = trim.linearize_at_trim(params)
-        x_trim = tr.x0.copy()
-        u_trim = tr.u0.copy()
-        # affine term of eq. 6.2 (about 1e-15 at the exact trim, kept for generality)
-        f0 = dynamics.f(params, x_trim, u_trim)
-        Ad, Bd, fd = discretize(A, B, f0, Ts)
-        return cls(A=A, B=B, f0=f0, Ad=Ad, Bd=Bd, fd=fd, x_trim=x_trim, u_trim=u_trim, Ts=Ts)
+        """Linearize `params` at the exact hover trim and discretize with sampling period Ts
+        (cached per parameter set and period: every landing of a campaign builds a planner;
+        the model's arrays are read-only and shared)."""
+        return _at_hover(cls, params, float(Ts))
 
     def predict(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """x_{k+1} of eq. 6.4 for each row of absolute states x (K, 12) and inputs u (K, 4)."""
@@ -74,6 +71,19 @@ class DiscreteModel:
                 + self.Bd @ (u[k] - self.u_trim) + self.fd
             )
         return x
+
+
+@lru_cache(maxsize=16)
+def _at_hover(cls, params: HeliParams, Ts: float) -> DiscreteModel:
+    A, B, tr = trim.linearize_at_trim(params)
+    x_trim = tr.x0.copy()
+    u_trim = tr.u0.copy()
+    # affine term of eq. 6.2 (about 1e-15 at the exact trim, kept for generality)
+    f0 = dynamics.f(params, x_trim, u_trim)
+    Ad, Bd, fd = discretize(A, B, f0, Ts)
+    for a in (A, B, f0, Ad, Bd, fd, x_trim, u_trim):
+        a.setflags(write=False)
+    return cls(A=A, B=B, f0=f0, Ad=Ad, Bd=Bd, fd=fd, x_trim=x_trim, u_trim=u_trim, Ts=Ts)
 
 
 def rotation_batch(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

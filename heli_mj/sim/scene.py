@@ -18,8 +18,10 @@ gets the contact priority, so that its friction is the contact's.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import mujoco
 import numpy as np
@@ -282,6 +284,33 @@ def _index(cols: np.ndarray):
     return c
 
 
+def build_spec(params: HeliParams, config: SceneConfig) -> mujoco.MjSpec:
+    """The scene file's spec with the helicopter's parameters, the timestep override, the
+    flight sensors and the gear of `config` applied (not compiled)."""
+    spec = mujoco.MjSpec.from_file(str(ASSETS_DIR / config.scene_file))
+    p = params
+    body = spec.body("heli")
+    body.mass = p.m
+    body.inertia = [p.Ixx, p.Iyy, p.Izz]
+    body.ipos = [0.0, 0.0, 0.0]
+    spec.site("main_rotor").pos = frames.body_to_flu(p.p_main)
+    spec.site("tail_rotor").pos = frames.body_to_flu(p.p_tail)
+    if config.timestep is not None:  # the caller's explicit override
+        spec.option.timestep = config.timestep
+    spec.option.gravity = [0.0, 0.0, -p.g]
+    if config.flight_sensors:
+        add_flight_sensors(spec, config.altimeter_body)
+    build_gear(spec, config.gear, p.m, p.g)
+    return spec
+
+
+@lru_cache(maxsize=16)
+def _compiled(params: HeliParams, config: SceneConfig) -> mujoco.MjModel:
+    """`build_spec` compiled, once per parameter set and scene configuration in a process
+    (every landing of a campaign builds a scene); each `Scene` works on its own copy."""
+    return build_spec(params, config).compile()
+
+
 class Scene:
     """MjModel + MjData with ids cached at construction (never looked up in the loop).
 
@@ -297,23 +326,13 @@ class Scene:
     ):
         self.params = params or HeliParams()
         self.config = config or SceneConfig()
-        spec = mujoco.MjSpec.from_file(str(ASSETS_DIR / self.config.scene_file))
         p = self.params
-        body = spec.body("heli")
-        body.mass = p.m
-        body.inertia = [p.Ixx, p.Iyy, p.Izz]
-        body.ipos = [0.0, 0.0, 0.0]
-        spec.site("main_rotor").pos = frames.body_to_flu(p.p_main)
-        spec.site("tail_rotor").pos = frames.body_to_flu(p.p_tail)
-        if self.config.timestep is not None:  # the caller's explicit override
-            spec.option.timestep = self.config.timestep
-        spec.option.gravity = [0.0, 0.0, -p.g]
-        if self.config.flight_sensors:
-            add_flight_sensors(spec, self.config.altimeter_body)
-        build_gear(spec, self.config.gear, p.m, p.g)
-        if spec_hook is not None:  # e.g. tests adding a free box on the deck
+        if spec_hook is None:  # a copy of the model compiled once per process
+            self.model = copy.copy(_compiled(p, self.config))
+        else:  # e.g. tests adding a free box on the deck
+            spec = build_spec(p, self.config)
             spec_hook(spec)
-        self.model = spec.compile()
+            self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.timestep = float(m.opt.timestep)
