@@ -152,3 +152,26 @@ def test_terminal_attitude_settings_are_checked(field, value):
 
     with pytest.raises(ConfigError, match=f"CascadeConfig.{field}="):
         CascadeConfig(**{field: value})
+
+
+def test_cascade_designs_are_cached_read_only_and_equal_a_fresh_design():
+    """Every landing builds a cascade: its pole placement, LQR, trim and differentiator are
+    computed once per inputs and shared read-only; a cached design is the fresh one."""
+    from scipy.signal import place_poles
+
+    from heli_mj.control.translational import lqr
+    from heli_mj.model.trim import attitude_model
+
+    p = HeliParams()
+    c1, c2 = CascadeController(p, 0.004), CascadeController(p, 0.004)
+    assert c1.attitude.L is c2.attitude.L and c1.translational.L is c2.translational.L
+    with pytest.raises(ValueError):
+        c1.attitude.L[0, 0] = 0.0
+    A, B = attitude_model(p)
+    np.testing.assert_array_equal(
+        AttitudeController(p).L, place_poles(A, B, np.array(THESIS_POLES)).gain_matrix)
+    tr = TranslationalController(p)
+    L, _ = lqr(tr.A_I, tr.B_I, tr.Qx, tr.Qu)
+    np.testing.assert_array_equal(tr.L, L)
+    assert c1.diff.Ad is c2.diff.Ad and not c1.diff.Ad.flags.writeable
+    assert c1.diff.z is not c2.diff.z  # the differentiator's state is each cascade's own

@@ -178,3 +178,25 @@ def test_deck_feed_forward_is_the_rigid_body_wrench():
         np.testing.assert_allclose(xf[:3], force, rtol=1e-12)
         np.testing.assert_allclose(sc.data.qvel[sc.deck_vadr + 3:sc.deck_vadr + 6], R.T @ w,
                                    atol=1e-12)
+
+
+def test_scenes_share_one_compile_but_not_their_models():
+    """The compiled model is cached per (parameters, scene configuration); each Scene works on
+    its own copy, equal to a fresh compile, so a change to one scene's model (a test's, a
+    user's) reaches no other scene."""
+    from heli_mj.sim.scene import SceneConfig, _compiled, build_spec
+
+    a, b = Scene(), Scene()
+    assert a.model is not b.model and a.model is not _compiled(a.params, a.config)
+    fresh = build_spec(HeliParams(), SceneConfig()).compile()
+    for name in ("geom_friction", "geom_size", "body_mass", "body_inertia", "opt.timestep",
+                 "sensor_type", "jnt_stiffness"):
+        obj_a, obj_f = a.model, fresh
+        for part in name.split("."):
+            obj_a, obj_f = getattr(obj_a, part), getattr(obj_f, part)
+        np.testing.assert_array_equal(obj_a, obj_f)
+    a.model.geom_friction[a.deck_geom, 0] = 0.123
+    assert b.model.geom_friction[b.deck_geom, 0] != 0.123
+    assert Scene().model.geom_friction[a.deck_geom, 0] != 0.123
+    other = Scene(config=SceneConfig(flight_sensors=True))
+    assert other.model.nsensor > a.model.nsensor  # another configuration, another compile
