@@ -92,18 +92,19 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # realistic preset's terminal attitude and DeckPredictionConfig.terminal_rate_deg_s: the
     # same, realistic rows on eq. 6.1's deck fly differently; and with the contact logic past
     # t_m, DeckPredictionConfig.let_down_rate / let_down_gap / pad_track_s: realistic rows
-    # touching down late fly differently)
-    assert CampaignConfig().hash() == "73ae386fa96621ce"
-    assert CampaignConfig(seed=1).hash() == "1fc1185aa114649a"
+    # touching down late fly differently; and with LandingConfig.replan_shift, on in the
+    # realistic preset: its receding replans fly differently)
+    assert CampaignConfig().hash() == "4bc40bb58eef4a18"
+    assert CampaignConfig(seed=1).hash() == "83e048984ff94640"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "701d84a59715aa51"
+    assert fast.hash() == "999a396d5d107fc2"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, its
     # deck prediction settings since the deck predictors fly, and the RMS deck limits'
     # settings since those: the default campaign's decks, starts and gusts are unchanged)
-    assert digests == {0: "f00d9f06b5673908", 1: "fb22c74c8ec2c759", 2: "e8a1e5b404b13367",
-                       3: "581222ae93b0ef2d", 17: "9e0622eefafcd8a3"}
+    assert digests == {0: "51c2111bec7b9251", 1: "408babfc5101d565", 2: "efa0db50a9567103",
+                       3: "5585aea995017d4e", 17: "342aff7036ea041b"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),
