@@ -5,13 +5,19 @@ the ship data link, whatever its algorithm. Pure numpy / scipy.
   seen through the link (eq. 6.1's deck is one sinusoid per degree of freedom).
 - `wiener_prediction_error`: the Kolmogorov-Szego / Wiener minimum mean-square error of
   predicting a stationary Gaussian process from its infinite past, optionally seen in white
-  noise (the sea-state deck, as the random process its wave spectrum defines).
+  noise, on the value alone or on the value and its rate (the sea-state deck, as the random
+  process its wave spectrum defines).
 - `seastate_spectrum`: the one-sided spectral density of a `SeaStateDeck` degree of freedom
   (or of the pad's heave), the process `wiener_prediction_error` is applied to.
 
-Both bounds are generous to the predictor (they assume it knows what no predictor knows: the
-frequency, or the exact spectrum and the infinite past), so a goal below a bound cannot be met
-by any predictor on this link and sea model; a goal above it may or may not be.
+Both bounds are generous to the predictor (they grant it what no predictor has: the
+frequency, or the exact spectrum and the infinite past), so an error goal smaller than a bound
+cannot be met by any predictor on this link and model; a goal larger than it may or may not
+be. What they do not cover: the Cramer-Rao bound holds for unbiased estimators and bounds the
+expected error (one noise record scatters about it); the Wiener bound is the least error of
+any predictor for a Gaussian process and of any linear one otherwise, for the sea as a random
+process: one `SeaStateDeck` record is a finite sum of sinusoids, which a predictor observing
+long enough to resolve its lines could predict better.
 """
 
 from __future__ import annotations
@@ -202,7 +208,7 @@ def wiener_prediction_error(psd_freqs: Sequence[float], psd: Sequence[float], dt
     dt = _positive("dt", dt)
     r = _positive("noise_var", noise_var, allow_zero=True)
     two = rate_noise_var is not None
-    r2 = _positive("rate_noise_var", rate_noise_var) if two else 0.0
+    r2 = _positive("rate_noise_var", rate_noise_var) if rate_noise_var is not None else 0.0
     if two and r == 0:
         raise ConfigError("wiener_prediction_error: with a rate channel, noise_var must be > 0")
     h = _horizons(horizons, "horizons")
