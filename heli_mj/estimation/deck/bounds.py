@@ -62,7 +62,7 @@ def sinusoid_crlb(amplitude: float, omega: float, noise_std: float, rate_noise_s
       arrives `latency_s` after its time of validity, so at t0 the predictor holds the samples
       with t_k + latency_s <= t0 (and none before t_start);
     - each sample carries independent white Gaussian noise: `noise_std` on the value,
-      `rate_noise_std` on the rate (0 or inf: that channel is not used);
+      `rate_noise_std` on the rate (0: that channel is not used);
     - predictions are made at t0 = t_start + observe_s + j stride_s, j = 0..duration_s /
       stride_s, each for every horizon h; the bound is the RMS over these t0 of the
       per-prediction bound sqrt(g' J^-1 g), J the Fisher information of the samples held at
@@ -122,7 +122,7 @@ def sinusoid_crlb(amplitude: float, omega: float, noise_std: float, rate_noise_s
                 np.stack([gr[i] for i in pick], axis=1))
 
     gv_all, gr_all = rows(tk)
-    use_rate = 0.0 < sr < math.inf
+    use_rate = sr > 0.0
     var = np.zeros((n_pred, len(h)))
     n_held = []
     for i, t0 in enumerate(t0s.tolist()):
@@ -134,11 +134,10 @@ def sinusoid_crlb(amplitude: float, omega: float, noise_std: float, rate_noise_s
             gr = gr_all[held]
             J = J + gr.T @ gr / sr**2
         gp = rows(t0 + h)[0]  # (horizons, p)
-        try:
-            cov = np.linalg.inv(J)
-        except np.linalg.LinAlgError as exc:
+        if n_held[-1] < J.shape[0] or np.linalg.cond(J) > 1e12:
             raise ConfigError(f"sinusoid_crlb: too few samples by t0 = {t0:g} s to identify "
-                              f"the sinusoid (observe longer)") from exc
+                              f"the sinusoid (observe longer)")
+        cov = np.linalg.inv(J)
         var[i] = np.einsum("hp,pq,hq->h", gp, cov, gp)
     rmse = np.sqrt(var.mean(axis=0))
     return {
