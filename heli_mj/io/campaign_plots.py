@@ -642,10 +642,13 @@ def plot_rate_lines(table: dict, path: str | Path, title: str = "") -> Path:
         # (clipped: a rate of 1 and its interval's upper end differ by rounding)
         lo = np.maximum(rate - 100 * np.asarray([w[0] for w in s["wilson95"]]), 0.0)
         hi = np.maximum(100 * np.asarray([w[1] for w in s["wilson95"]]) - rate, 0.0)
-        axp.errorbar(xs, rate, yerr=[lo, hi], marker="o", capsize=4, label=s["label"])
+        line = axp.errorbar(xs, rate, yerr=[lo, hi], marker="o", capsize=4, label=s["label"])
+        # below the points, one row per series in its colour: beside them, neighbouring
+        # series' labels ran into each other
         for xx, rr, k, n in zip(xs, rate, s["safe"], s["n"], strict=True):
-            axp.annotate(f"{k}/{n}", (xx, rr), textcoords="offset points", xytext=(6, -3),
-                         fontsize=7)
+            axp.annotate(f"{k}/{n}", (xx, rr), textcoords="offset points",
+                         xytext=(0, -14 - 9 * j), ha="center", fontsize=7,
+                         color=line.lines[0].get_color())
     axp.set_xticks(range(len(cats)), [str(c) for c in cats])
     axp.set_xlabel(table["x_label"])
     axp.set_ylabel("safe landings (%), Wilson 95 %")
