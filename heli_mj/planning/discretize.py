@@ -53,7 +53,8 @@ class DiscreteModel:
         """Linearize `params` at the exact hover trim and discretize with sampling period Ts
         (cached per parameter set and period: every landing of a campaign builds a planner;
         the model's arrays are read-only and shared)."""
-        return _at_hover(cls, params, float(Ts))
+        A, B, f0, Ad, Bd, fd, x_trim, u_trim = _at_hover(params, float(Ts))
+        return cls(A=A, B=B, f0=f0, Ad=Ad, Bd=Bd, fd=fd, x_trim=x_trim, u_trim=u_trim, Ts=Ts)
 
     def predict(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """x_{k+1} of eq. 6.4 for each row of absolute states x (K, 12) and inputs u (K, 4)."""
@@ -74,16 +75,18 @@ class DiscreteModel:
 
 
 @lru_cache(maxsize=16)
-def _at_hover(cls, params: HeliParams, Ts: float) -> DiscreteModel:
+def _at_hover(params: HeliParams, Ts: float) -> tuple[np.ndarray, ...]:
+    """`DiscreteModel.at_hover`'s arrays (A, B, f0, A_d, B_d, f_d, x_trim, u_trim), read-only."""
     A, B, tr = trim.linearize_at_trim(params)
     x_trim = tr.x0.copy()
     u_trim = tr.u0.copy()
     # affine term of eq. 6.2 (about 1e-15 at the exact trim, kept for generality)
     f0 = dynamics.f(params, x_trim, u_trim)
     Ad, Bd, fd = discretize(A, B, f0, Ts)
-    for a in (A, B, f0, Ad, Bd, fd, x_trim, u_trim):
+    out = (A, B, f0, Ad, Bd, fd, x_trim, u_trim)
+    for a in out:
         a.setflags(write=False)
-    return cls(A=A, B=B, f0=f0, Ad=Ad, Bd=Bd, fd=fd, x_trim=x_trim, u_trim=u_trim, Ts=Ts)
+    return out
 
 
 def rotation_batch(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
