@@ -27,7 +27,15 @@ def setting(default: Any = dataclasses.MISSING, help: str = "", *, flag: str | N
     return dataclasses.field(default=default, metadata=meta)
 
 
+def _is_switch(meta: Mapping[str, Any]) -> bool:
+    """A boolean setting: `choices=(True, False)`."""
+    ch = meta.get("choices")
+    return bool(ch) and all(isinstance(c, bool) for c in ch)
+
+
 def allowed_text(meta: Mapping[str, Any]) -> str:
+    if _is_switch(meta):
+        return "true or false"
     if meta.get("choices"):
         return "one of " + ", ".join(map(str, meta["choices"]))
     lo, hi = meta.get("lo"), meta.get("hi")
@@ -42,6 +50,10 @@ def allowed_text(meta: Mapping[str, Any]) -> str:
 def check_value(name: str, v: Any, meta: Mapping[str, Any]) -> None:
     """Raise ConfigError naming `name`, the bad value and what is allowed."""
     if v is None and meta.get("optional"):
+        return
+    if _is_switch(meta):  # 1 == True, but 1 is not a switch's value
+        if not isinstance(v, bool):
+            raise ConfigError(f"{name}={v!r} is not {allowed_text(meta)}")
         return
     if meta.get("choices"):
         if v not in meta["choices"]:

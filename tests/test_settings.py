@@ -26,6 +26,8 @@ def test_defaults_built_by_hand_are_the_default_run():
     ({"start": (1.0, 2.0, -500.0)}, "LandingConfig.start=(1.0, 2.0, -500.0) is out of range"),
     ({"start": (1.0, 2.0, 0.5)}, "z = 0.5 m is below the deck"),
     ({"seed": -1}, "LandingConfig.seed=-1 is out of range"),
+    ({"replan_shift": "yes"}, "LandingConfig.replan_shift='yes' is not true or false"),
+    ({"replan_continuous": 1}, "LandingConfig.replan_continuous=1 is not true or false"),
 ])
 def test_bad_values_name_the_field_and_what_is_allowed(kw, msg):
     with pytest.raises(ConfigError, match=msg.replace("(", r"\(").replace(")", r"\)")):

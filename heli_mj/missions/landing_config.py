@@ -248,13 +248,16 @@ class LandingConfig:
     replan_from: str = setting("translation", "replan from the measured position and velocity, "
                                "the whole measured 12-state, or the plan's own state (the "
                                "reference)", choices=("translation", "state", "reference"))
-    replan_continuous: bool = True  # the new reference continues the old one's filter state
+    replan_continuous: bool = setting(True, "a replan's reference continues the old one's "
+                                      "filter state", choices=(True, False))
     # ... with its position moved by the step of the plan's start (`plan_reference`'s
     # continue_shift): the lag and velocity continue, the acceleration stays continuous. Off,
     # a plan replanned from a noisy estimate drives the reference filter with the estimate's
     # error, an acceleration spike at every replan (realistic preset: flapping chatter of
-    # +-20 deg in the descent; README, "Sensing and estimation")
-    replan_shift: bool = False
+    # +-20 deg in the descent; README, "Deck prediction from measurements", "The reference
+    # across replans")
+    replan_shift: bool = setting(False, "the continued reference shifted to the new plan's "
+                                 "start", choices=(True, False))
     replan_stop_s: float = setting(1.0, "no replanning in the last seconds before t_m, s",
                                    lo=0.0, hi=30.0)
     cut_time: float = setting(0.3, "collective ramp-down after touchdown, s", lo=0.0, hi=10.0,

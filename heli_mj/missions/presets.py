@@ -74,8 +74,8 @@ REALISTIC_LANDING = {"planner": "receding", "max_time": 300.0, "max_wait_s": 240
 REALISTIC_PREDICTION = DeckPredictionConfig(predictor=REALISTIC_PREDICTOR, decision="uncertain")
 # realistic_air replans from its own reference: through the lagging rotor the loop closed
 # through the planner on the measured state is unstable (README, "Air and actuators in the loop")
-# (its plans start on its own reference, so the reference's shift at a replan
-# (`LandingConfig.replan_shift`) is only the hold's rounding: off, its figures unchanged)
+# (its plans start on the plan's own state, so the reference's shift at a replan
+# (`LandingConfig.replan_shift`) would be small; off, its figures stay those measured)
 REALISTIC_AIR_LANDING = {"replan_from": "reference", "replan_shift": False}
 # the realistic presets' weight-on-skids switches: the pilot's touchdown (its cut and
 # hold-down) on the first reading above the threshold. A skid grazing the deck touches it in
