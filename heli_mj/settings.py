@@ -29,7 +29,7 @@ def setting(default: Any = dataclasses.MISSING, help: str = "", *, flag: str | N
 
 def _is_switch(meta: Mapping[str, Any]) -> bool:
     """A boolean setting: `choices=(True, False)`."""
-    ch = meta.get("choices")
+    ch = meta.get("choices") or ()
     return bool(ch) and all(isinstance(c, bool) for c in ch)
 
 
