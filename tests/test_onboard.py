@@ -418,8 +418,9 @@ def test_the_descent_on_estimates_does_not_chatter(realistic_run):
     """Receding replanning from the EKF's estimate at 10 Hz: each plan starts where the noisy
     estimate says, and the continued reference takes that start as a step of its position
     (`LandingConfig.replan_shift`), not as an input to its filter (an acceleration spike fed
-    forward at every replan). Measured on this landing's descent: the commanded flapping's
-    spread 1.3 / 0.6 deg with the shift, 4.6 / 4.3 deg without (spikes of +-20 deg)."""
+    forward at every replan). Measured on this landing's descent (the commands from 6.5 s):
+    the flapping's spread 1.3 / 0.7 deg with the shift, 4.8 / 4.5 deg without (spikes of
+    23 / 30 deg)."""
     r, _, _, commands = realistic_run
     t_td = r["t_touchdown"]
     u = np.array([c for t, c in commands if c is not None and 6.5 < t < t_td - 0.3])
