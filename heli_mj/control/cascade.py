@@ -132,8 +132,7 @@ class Differentiator:
     def __init__(self, dt: float, T: float, n: int = 3):
         (self.A_c, self.B_c, self.C_c,  # continuous form (for the eq. 5.10 analysis)
          self.Ad, self.Bd, self.Cd, self.Dd) = _differentiator(float(dt), float(T))
-        A = self.A_c
-        self.z = np.zeros((n, A.shape[0]))
+        self.z = np.zeros((n, self.A_c.shape[0]))
         self.started = False
 
     def reset(self, y0: np.ndarray) -> None:

@@ -186,7 +186,8 @@ class Onboard:
         self.relative = RelativeVelocityFilter(
             ship_antenna_deck=cfg.rtk.ship_antenna_deck, antenna_body=cfg.rtk.antenna_body,
             altimeter_body=cfg.altimeter.position_body,
-            altimeter_std=float(np.max(cfg.altimeter.noise.white_std)))
+            altimeter_std=float(np.max(cfg.altimeter.noise.white_std)),
+            rtk_std=cfg.rtk.noise.white_std)
         # taps(t, measurements, ship messages, observation, x_true) after each tick's
         # perception, e.g. a log writer; they must not change what they are given
         self.taps: list = []
@@ -357,8 +358,9 @@ class Onboard:
             if self._nowcast and pred.ready:
                 now = pred.predict(np.array([t]))
                 deck = self._with_nowcast(deck, now, est)
-                deck = dataclasses.replace(deck, velocity=self._deck_velocity(t, x, est, deck,
-                                                                              now, ms))
+                v = self._deck_velocity(t, x, est, deck, now, ms)
+                deck = deck_state(deck.t, deck.position, deck.euler, v, deck.euler_rate,
+                                  deck.acceleration, deck.euler_acc)
         elif self.latest_ship is not None:  # fewer messages than a fit: the newest as it is
             msg = self.latest_ship
             z = np.zeros(3)
