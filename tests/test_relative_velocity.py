@@ -165,3 +165,25 @@ def test_bad_settings_are_refused():
         AveragedForecast(window_s=0.0)
     with pytest.raises(ConfigError, match="capacity"):
         AveragedForecast(capacity=0)
+
+
+def test_a_reading_without_covariance_takes_the_configured_noise():
+    """Readings from the sensors carry their covariance; one without it is weighed with the
+    noise the filter was configured with (`rtk_std`, `altimeter_std`), not a copy of a
+    sensor's default."""
+    helicopter = deck = SimpleNamespace(R=np.eye(3))
+    z = np.array([1.0, 2.0, -3.0])
+
+    def gain(**kw):
+        f = RelativeVelocityFilter(ship_antenna_deck=(0.0, 0.0, 0.0), **kw)
+        f.step(0.0, np.zeros(3), z, helicopter, deck)
+        f.step(0.0, np.zeros(3), z, helicopter, deck,
+               [Measurement("rtk", 0.0, 0.0, z + np.array([0.01, 0.0, 0.0]), None)])
+        return f.position[0] - z[0]
+
+    # the x correction shrinks as the stated noise grows (P0 = 3 cm, the noise x 2 scale)
+    small, large = gain(rtk_std=0.01), gain(rtk_std=(0.1, 0.02, 0.04))
+    np.testing.assert_allclose(small, 0.01 * 0.03**2 / (0.03**2 + 2 * 0.01**2), rtol=1e-9)
+    np.testing.assert_allclose(large, 0.01 * 0.03**2 / (0.03**2 + 2 * 0.1**2), rtol=1e-9)
+    with pytest.raises(ConfigError, match="rtk_std"):
+        RelativeVelocityFilter(rtk_std=(0.02, -1.0, 0.04))

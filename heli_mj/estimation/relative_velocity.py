@@ -119,15 +119,17 @@ class RelativeVelocityFilter:
     """r (helicopter CG relative to the pad, NED, m) and b (the error of the modelled relative
     velocity, m/s), see the module docstring. `ship_antenna_deck` and `antenna_body`: the RTK
     baseline's two antennas (deck axes from the pad point, body FRD from the CG, m);
-    `altimeter_body`: the beam's origin (body FRD, m); `altimeter_std`: the range's noise
-    when a reading has no covariance (m); `q_bias`: b's random-walk intensity (m^2/s^3);
+    `altimeter_body`: the beam's origin (body FRD, m); `altimeter_std`, `rtk_std`: the range's
+    and the baseline's noise (one number, or per NED axis) when a reading has no covariance
+    (m); `q_bias`: b's random-walk intensity (m^2/s^3);
     `rtk_noise_scale`: the factor on the RTK reading's covariance; `gate_sigma`: the
     innovation gate; `init_position_std`, `init_bias_std`: the spreads of the start (m,
     m/s); `history_s`: how far back a reading's time of validity may lie (s)."""
 
     def __init__(self, ship_antenna_deck=(-3.0, 0.0, -3.0), antenna_body=(0.0, 0.0, 0.0),
                  altimeter_body=(0.0, 0.0, 0.1), altimeter_std: float = 0.025,
-                 q_bias: float = 1e-5, rtk_noise_scale: float = 2.0, gate_sigma: float = 4.0,
+                 rtk_std=(0.02, 0.02, 0.04), q_bias: float = 1e-5,
+                 rtk_noise_scale: float = 2.0, gate_sigma: float = 4.0,
                  init_position_std: float = 0.03, init_bias_std: float = 0.05,
                  history_s: float = 0.5):
         for name, v in (("altimeter_std", altimeter_std), ("q_bias", q_bias),
@@ -141,6 +143,10 @@ class RelativeVelocityFilter:
         self.antenna_body = np.asarray(antenna_body, dtype=float)
         self.altimeter_body = np.asarray(altimeter_body, dtype=float)
         self.altimeter_var = float(altimeter_std) ** 2
+        rtk = np.broadcast_to(np.asarray(rtk_std, dtype=float), (3,))
+        if not (np.all(np.isfinite(rtk)) and np.all(rtk > 0)):
+            raise ConfigError(f"RelativeVelocityFilter rtk_std={rtk_std!r} must be numbers > 0")
+        self.rtk_cov = np.diag(rtk ** 2)
         self.q_bias = float(q_bias)
         self.rtk_noise_scale = float(rtk_noise_scale)
         self.gate2 = float(gate_sigma) ** 2
@@ -225,7 +231,7 @@ class RelativeVelocityFilter:
                  - R @ self.antenna_body)
             y = z - r_tv
             Rm = (np.asarray(m.covariance, dtype=float) if m.covariance is not None
-                  else np.diag([0.02, 0.02, 0.04]) ** 2) * self.rtk_noise_scale
+                  else self.rtk_cov) * self.rtk_noise_scale
         else:
             rho = float(m.value[0])
             n = Rd[:, 2]
