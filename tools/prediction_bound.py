@@ -22,6 +22,7 @@ on eq. 6.1 over M link seeds, the expected error beside the bound)
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -167,7 +168,7 @@ def predictor_check(link: ShipLinkConfig, seeds: int, name: str = "harmonic") ->
     for observe in (DEFAULT_OBSERVE["sinusoid"], 60.0):
         acc: dict[str, list[list[float]]] = {"surge": [], "heave": []}
         for seed in range(seeds):
-            cfg = ShipLinkConfig(**{**config_to_dict(link), "seed": seed})
+            cfg = dataclasses.replace(link, seed=seed)
             r = evaluate(deck, make_predictor(name, link=cfg), cfg, observe_s=observe,
                          duration_s=DEFAULT_DURATION["sinusoid"])
             for dof, rows in acc.items():
