@@ -278,7 +278,8 @@ def add_preset_options(p: argparse.ArgumentParser, default: str | None = None,
                         f"(default: the scenario file's, else {default_help or default})")
     p.set_defaults(default_preset=default)
     add_config_options(p, SensingConfig, ("mode", "vision"), prefix="sense_", unset=True)
-    add_config_options(p, GearConfig, ("mode", "deck_friction"), prefix="gear_", unset=True)
+    add_config_options(p, GearConfig, ("mode", "deck_friction", "deck_lock"), prefix="gear_",
+                       unset=True)
     from heli_mj.missions.landing_config import DeckPredictionConfig
 
     add_config_options(p, DeckPredictionConfig, ("predictor",), prefix="pred_", unset=True)

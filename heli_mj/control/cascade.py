@@ -12,8 +12,10 @@ from scipy.signal import cont2discrete, tf2ss
 
 from heli_mj.control import _kernels
 from heli_mj.control.attitude import THESIS_POLES, AttitudeController, FlapModel, wrap_angle
+from heli_mj.control.thrust_observer import ThrustObserver
 from heli_mj.control.translational import THESIS_QU, THESIS_QX, TranslationalController
 from heli_mj.errors import ConfigError
+from heli_mj.model.actuators import ActuatorConfig
 from heli_mj.model.params import HeliParams
 
 
@@ -45,14 +47,20 @@ class CascadeConfig:
     terminal_attitude_s: float = 0.0
     terminal_lead_s: float = 0.0
     terminal_hold_s: float = 0.0
+    # Beyond the thesis: a disturbance observer on the collective (`thrust_observer`), the
+    # accelerometer's thrust against the commanded one, low-passed at this bandwidth (Hz; 0:
+    # off, the thesis's), and the most it may correct (N)
+    thrust_observer_hz: float = 0.0
+    thrust_observer_limit: float = 60.0
 
     def __post_init__(self) -> None:
         for name, hi in (("terminal_attitude_s", 10.0), ("terminal_lead_s", 1.0),
-                         ("terminal_hold_s", 10.0)):
+                         ("terminal_hold_s", 10.0), ("thrust_observer_hz", 50.0),
+                         ("thrust_observer_limit", 250.0)):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and 0.0 <= v <= hi):
-                raise ConfigError(f"CascadeConfig.{name}={v!r}: must be a number of seconds "
-                                  f"in [0, {hi:g}]")
+                raise ConfigError(f"CascadeConfig.{name}={v!r}: must be a number in "
+                                  f"[0, {hi:g}]")
 
 
 # The thesis's cascade (4.3): no tilt compensation. The free flights of ch. 4-5 use it; the
@@ -86,8 +94,13 @@ REALISTIC_CASCADE = CascadeConfig(
 # after: in the sweep the skids met the deck from 0.19 s before t_m to 0.35 s after), 0.1 s
 # ahead (about the lag plus the 16 ms delay), the skids close about as fast as the centre of
 # gravity
+# and with the thrust observer (`thrust_observer`) at 4 Hz: the rotor in the wind, the wake
+# and ground effect delivered 40-50 N more than commanded at the landing moment, and the height
+# loop alone left the skids 10-13 cm above the deck at t_m (sweep at seeds 1-3: 12 / 42 safe;
+# with the observer 33 / 42, 32 at 8 Hz)
 REALISTIC_AIR_CASCADE = dataclasses.replace(
-    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1, terminal_hold_s=0.35)
+    REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1, terminal_hold_s=0.35,
+    thrust_observer_hz=4.0)
 
 
 def terminal_weight(t: float, t_m: float, window_s: float, hold_s: float = 0.0) -> float:
@@ -153,11 +166,18 @@ class Differentiator:
 class CascadeController:
     """Pure-numpy cascade. `command(x, pos, vel, acc)` -> rotor inputs (a, b, T_M, T_T)."""
 
-    def __init__(self, params: HeliParams, dt: float, config: CascadeConfig | None = None):
+    def __init__(self, params: HeliParams, dt: float, config: CascadeConfig | None = None,
+                 actuators: ActuatorConfig | None = None):
+        """`actuators`: the servos' configuration, for the thrust observer's copy of them
+        (`CascadeConfig.thrust_observer_hz`; None: ideal servos)."""
         self.params = params
         self.config = config or CascadeConfig()
         c = self.config
         self.dt = float(dt)
+        self.thrust_observer = (
+            ThrustObserver(params, self.dt, c.thrust_observer_hz, actuators,
+                           c.thrust_observer_limit, c.T_M_limits)
+            if c.thrust_observer_hz > 0.0 else None)
         self.attitude = AttitudeController(
             params, c.attitude_poles, c.attitude_feedforward, c.schedule_trim, c.flap_lag
         )
@@ -213,6 +233,8 @@ class CascadeController:
     def reset(self) -> None:
         self.translational.reset()
         self._att_target = None
+        if self.thrust_observer is not None:
+            self.thrust_observer.reset()
         if self.flap is not None:
             self.flap.reset()
         self.diff.started = False
@@ -228,7 +250,22 @@ class CascadeController:
     ) -> np.ndarray:
         """One control step: the equations of `command_reference` (which composes the
         controller classes' own calls) in one compiled call (`_kernels.cascade_tick`); a test
-        checks that both agree."""
+        checks that both agree. With the thrust observer on, its correction of the collective
+        on top (`observe_thrust` feeds it)."""
+        if self.thrust_observer is not None:
+            u = self.thrust_observer.command(self._command(x, pos_ref, vel_ref, acc_ref))
+            self._out[2] = u[2]
+            return u
+        return self._command(x, pos_ref, vel_ref, acc_ref)
+
+    def observe_thrust(self, specific_force_z: float | None, hold: bool = False) -> None:
+        """The newest accelerometer reading along the body's z axis (m/s^2, FRD; None: none
+        this tick) for the thrust observer, `hold` while the skids carry weight; nothing
+        without the observer."""
+        if self.thrust_observer is not None:
+            self.thrust_observer.update(specific_force_z, hold)
+
+    def _command(self, x, pos_ref, vel_ref, acc_ref) -> np.ndarray:
         if (self.diff2 is not None or not self.config.rate_reference or self.flap is not None
                 or self._att_target is not None):
             return self.command_reference(x, pos_ref, vel_ref, acc_ref)

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from heli_mj.campaign.config import BACKENDS, CampaignConfig
+from heli_mj.control.cascade import cascade_for
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.files import read_small_file
 from heli_mj.missions.hover_config import HoverConfig
@@ -166,7 +167,8 @@ TABLES = (
           "station keeping over the pad (`heli-mj hover`); its air and actuators default to "
           "the preset's",
           exclude={"cascade": "the hover's cascade follows its actuators: the thesis's with "
-                              "ideal ones, the redesigned one with realistic ones"}),
+                              "ideal ones, the redesigned one with realistic ones (and the "
+                              "preset's thrust observer)"}),
     Table("campaign", (CampaignRun, CampaignConfig), ("campaign",),
           "Monte-Carlo landings: how they run and every randomization range",
           exclude={"base": "the campaign's landing is [landing]",
@@ -545,9 +547,14 @@ def load(path: str | Path | None = None, *, preset_name: str | None = None,
 
 
 def _preset_hover(name: str) -> HoverConfig:
-    """A station keeping in the air and through the actuators of preset `name`."""
+    """A station keeping in the air and through the actuators of preset `name` (and with the
+    thrust observer of its cascade, if it has one: realistic_air's)."""
     cfg = preset(name)
-    return HoverConfig(air=cfg.air, actuators=cfg.actuators)
+    f = cfg.cascade.thrust_observer_hz
+    cascade = (dataclasses.replace(cascade_for(cfg.actuators.realistic), thrust_observer_hz=f,
+                                   thrust_observer_limit=cfg.cascade.thrust_observer_limit)
+               if f > 0.0 else None)
+    return HoverConfig(air=cfg.air, actuators=cfg.actuators, cascade=cascade)
 
 
 def _table_objects(sc: Scenario, table: Table) -> list[Any]:

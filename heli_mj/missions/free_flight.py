@@ -38,6 +38,11 @@ class TrajectoryPilot(BasePilot):
         self._target: tuple | None = None
 
     def command(self, obs):
+        c = self.cascade
+        if c.thrust_observer is not None:  # the accelerometer's body-z specific force
+            imu = obs.readings.get("imu")
+            c.observe_thrust(None if imu is None else float(imu.value[5]),
+                             hold=bool(obs.weight_on_skids))
         pos, vel, acc = self.trajectory(obs.t)
         self._target = (pos, vel, acc)
         self._ref = None  # built when asked for (a sink's record), not at every tick

@@ -18,6 +18,7 @@ from heli_mj.control.cascade import CascadeController
 from heli_mj.missions.free_flight import TrajectoryPilot
 from heli_mj.missions.hover_config import GOAL_RMS_M, HoverConfig
 from heli_mj.missions.landing_pilot import deck_mean
+from heli_mj.model.actuators import ActuatorConfig
 from heli_mj.model.params import HeliParams
 from heli_mj.model.state import EUL, POS
 from heli_mj.model.trim import trim
@@ -64,16 +65,39 @@ class _HoverWatch:
         self.applied.append(sim.u.copy() if a is None else a.copy())
 
 
-def hover(cfg: HoverConfig | None = None, params: HeliParams | None = None) -> dict:
-    """Fly one station-keeping run; returns its figures (see the module docstring)."""
+class _AccelerometerPilot(TrajectoryPilot):
+    """The hover's pilot with the cascade's thrust observer on: the hover flies on perfect
+    sensing, so the observer reads the scene's accelerometer itself (exact, body z in FRD)
+    at each tick."""
+
+    def __init__(self, cascade: CascadeController, trajectory, scene: Scene):
+        super().__init__(cascade, trajectory)
+        m = scene.model
+        self._sd = scene.data.sensordata
+        self._z = int(m.sensor_adr[m.sensor("imu_accel").id]) + 2  # FLU z = -FRD z
+
+    def command(self, obs):
+        self.cascade.observe_thrust(-float(self._sd[self._z]), hold=bool(obs.weight_on_skids))
+        return super().command(obs)
+
+
+def hover(cfg: HoverConfig | None = None, params: HeliParams | None = None,
+          observer_actuators: ActuatorConfig | None = None) -> dict:
+    """Fly one station-keeping run; returns its figures (see the module docstring).
+    `observer_actuators`: the servos the cascade's thrust observer assumes (default: the
+    run's own; another delay than the run's measures its margin, tools/delay_margin_mujoco.py)."""
     cfg = cfg or HoverConfig()
     params = params or HeliParams()
-    scene = Scene(params, SceneConfig())
+    observer = cfg.cascade_config.thrust_observer_hz > 0.0
+    scene = Scene(params, SceneConfig(flight_sensors=observer))
     deck = SinusoidDeck(scale=cfg.deck_scale)
     dt = scene.timestep * cfg.control_every
     hold = deck_mean(deck) + np.array([0.0, 0.0, -cfg.height])
-    cascade = CascadeController(params, dt, cfg.cascade_config)
-    pilot = TrajectoryPilot(cascade, lambda t: (hold, np.zeros(3), np.zeros(3)))
+    cascade = CascadeController(params, dt, cfg.cascade_config,
+                                observer_actuators or cfg.actuators.build())
+    target = lambda t: (hold, np.zeros(3), np.zeros(3))  # noqa: E731
+    pilot = (_AccelerometerPilot(cascade, target, scene) if observer
+             else TrajectoryPilot(cascade, target))
     air = AirLoop(scene, cfg.air, cfg.actuators, dt=dt, spot_ned=deck_mean(deck),
                   seed=cfg.seed)
     watch = _HoverWatch(hold, cfg.settle_s, air)

@@ -207,6 +207,8 @@ def fly_sim(
             stop_reason=sim.stop_reason,
             wall_s=time.perf_counter() - wall0,
         )
+        if cfg.gear.harpoon:  # when the deck lock held (s), "missed", or None (never fired)
+            r["deck_lock"] = sim.deck_lock
         if getattr(pilot, "uncertain", False):  # its wait for a moment, the deck it measured
             r["deck_wait_s"] = pilot.deck_wait_s
             r["deck_rms"] = pilot.deck_rms

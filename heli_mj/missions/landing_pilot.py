@@ -77,7 +77,7 @@ class LandingPilot(BasePilot):
         if self.uncertain and self.rms_limits and feed is not None:  # keep the window
             feed.keep_s = max(feed.keep_s, self.pcfg.limits_window_s)
         self.dt = dt
-        self.cascade = CascadeController(params, dt, cfg.cascade)
+        self.cascade = CascadeController(params, dt, cfg.cascade, cfg.actuators.build())
         self.planner = TrajectoryPlanner(params, cfg.mpc)
         self.phase = "approach"
         self.plan: Plan | None = None

@@ -105,6 +105,11 @@ REALISTIC_TOUCHDOWN_PREDICTION = dataclasses.replace(REALISTIC_PREDICTION,
 # rows landed unsafe, v_par 0.42-0.74 m/s, with the air off too)
 REALISTIC_AIR_PREDICTION = dataclasses.replace(REALISTIC_TOUCHDOWN_PREDICTION, let_down_rate=0.0,
                                                pad_track_s=0.0)
+# realistic_air's deck lock (`GearConfig.deck_lock`): in its wind over eq. 6.1's deck, tilting
+# to 30 deg, the rotor 30 N below flat pitch still lifted by up to 30 N in the up-flow through
+# the tilted disc, and the skids slid 0.3-0.8 m down the deck on 5 of seed 1's 14 sweep rows
+# (README, "Landing in it"); a harpoon's 40 N onto the deck keeps every one on its spot
+REALISTIC_AIR_DECK_LOCK = "harpoon"
 DEFAULT_PRESET = "thesis"  # the Python API's: LandingConfig() is the thesis's landing
 # the command line's (`land`, `campaign`, `config`) when no --preset and no file's preset: the
 # pilot on its sensors and the predicted deck, as a real landing system would fly
@@ -158,7 +163,8 @@ def preset(name: str = DEFAULT_PRESET, **overrides) -> LandingConfig:
                                  ("deck_friction", overrides.pop("deck_friction", None)))
                if v is not None}
     gear = overrides.pop("gear", None) or GearConfig(
-        mode="rigid" if name == "thesis" else "compliant")
+        mode="rigid" if name == "thesis" else "compliant",
+        deck_lock=REALISTIC_AIR_DECK_LOCK if name == "realistic_air" else "none")
     if gear_kw:
         gear = dataclasses.replace(gear, **gear_kw)
     prediction = overrides.pop("prediction", None) or (

@@ -20,6 +20,17 @@ the damper as an explicit force, so c dt / inertia must stay below 1 (0.65 at th
 with 0.05 kg a drop test's peak load moved by 14 % between a 1 ms and a 0.5 ms step, with
 0.1 kg by 0.3 %.
 
+`deck_lock` "harpoon" (beyond the thesis): a ship's deck lock, as unmanned ship-borne
+helicopters land with it (a harpoon under the fuselage into a grid round the landing spot,
+as on the Camcopter S-100 and Fire Scout; manned Lynx and Wildcat use the same with their
+negative collective). `harpoon_delay_s` after the skids' first contact the harpoon, if the
+centre of gravity is within `grid_radius_m` of the spot (along the deck), engages and from
+then on pulls the helicopter onto the deck along the deck's normal with `harpoon_force_n`
+(applied at the centre of gravity, straight below which the harpoon sits). It acts after the
+touchdown only (the judge's touchdown figures are those of the first contact); without it a
+rotor in the wind over a deck tilted by 30 deg lifts by tens of newtons even below flat pitch
+and the skids slide down the deck.
+
 `deck_friction` is the deck geom's sliding friction coefficient (the deck's contact
 parameters are the ones used, whatever the helicopter's geoms say): about 0.3 for a wet,
 oily deck, 0.8 for a dry non-slip deck; the default 1.0 is the scene file's.
@@ -33,6 +44,7 @@ from dataclasses import dataclass
 from heli_mj.settings import check_settings, setting
 
 GEAR_MODES = ("rigid", "compliant")
+DECK_LOCKS = ("none", "harpoon")
 N_SKIDS = 2
 DEFAULT_DECK_FRICTION = 1.0  # assets/scene.xml's deck geom
 
@@ -55,8 +67,21 @@ class GearConfig:
                                    "coefficient (wet 0.3 to dry 0.8)", flag="--deck-friction",
                                    lo=0.0, hi=2.0, open_lo=True)
 
+    deck_lock: str = setting("none", "deck lock after touchdown: none, or a harpoon into "
+                             "a grid round the spot", flag="--deck-lock", choices=DECK_LOCKS)
+    harpoon_force_n: float = setting(40.0, "harpoon: the pull onto the deck along its normal, "
+                                     "N", lo=0.0, hi=1000.0, open_lo=True)
+    harpoon_delay_s: float = setting(0.1, "harpoon: from the skids' first contact to the "
+                                     "harpoon's hold, s", lo=0.0, hi=5.0)
+    grid_radius_m: float = setting(0.3, "harpoon: the grid's radius round the landing spot, "
+                                   "m", lo=0.0, hi=5.0, open_lo=True)
+
     def __post_init__(self) -> None:
         check_settings(self)
+
+    @property
+    def harpoon(self) -> bool:
+        return self.deck_lock == "harpoon"
 
     @property
     def compliant(self) -> bool:

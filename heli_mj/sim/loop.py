@@ -27,7 +27,7 @@ import numpy as np
 
 from heli_mj.errors import ConfigError, SimulationError, SinkError
 from heli_mj.model.dynamics import drag_force
-from heli_mj.model.state import VEL
+from heli_mj.model.state import POS, VEL
 from heli_mj.sim import _kernels
 from heli_mj.sim.air import AirLoop
 from heli_mj.sim.observation import Observation, skid_clearance
@@ -272,6 +272,12 @@ class Simulation:
                                                    strict=True) if g in SKID_GEOMS]
                             if js is not None else [])
         self._no_rows = TickBlock(0.0, scene.timestep, 0, _NO_ROWS)  # reused, as `_block`
+        # the gear's deck lock (`GearConfig.deck_lock`): the harpoon's trigger (the skids' first
+        # contact, the truth: the device's own switch), then when it engaged, or "missed"
+        gear = getattr(getattr(scene, "config", None), "gear", None)
+        self._harpoon = gear if gear is not None and gear.harpoon else None
+        self._lock_contact_t: float | None = None
+        self.deck_lock: float | str | None = None
         # the tick's deck prescription, state conversion and rotor controls in compiled
         # calls (`sim._kernels`), unless the scene's class redefines them
         cls = type(scene)
@@ -323,6 +329,32 @@ class Simulation:
         sc.prescribe_deck(ds)
         return sc.heli_state()
 
+    def _deck_lock(self, t: float, x: np.ndarray, ds: DeckState) -> np.ndarray | None:
+        """The harpoon's pull (N, NED) on the helicopter this tick, or None
+        (`GearConfig.deck_lock`): `harpoon_delay_s` after the skids' first contact it fires
+        at the first tick the skids are on the deck; it holds if the centre of gravity is then
+        within `grid_radius_m` of the spot along the deck (else "missed"), and pulls along
+        minus the deck's normal from then on."""
+        g = self._harpoon
+        if self.deck_lock is None:
+            sd = self._sensordata
+            touching = any(sd[c] > 0.0 for c in self._skid_found)
+            if self._lock_contact_t is None:
+                if not touching:
+                    return None
+                self._lock_contact_t = t
+            # it fires with the skids on the deck (a skid bounced off waits for the next touch)
+            if t < self._lock_contact_t + g.harpoon_delay_s - 1e-9 or not touching:
+                return None
+            n = ds.normal_up
+            r = x[POS] - ds.position
+            off = float(np.linalg.norm(r - float(r @ n) * n))
+            self.deck_lock = t if off <= g.grid_radius_m else "missed"
+            self.emit("deck lock" if off <= g.grid_radius_m else "deck lock missed")
+        if isinstance(self.deck_lock, str):
+            return None
+        return -g.harpoon_force_n * ds.normal_up
+
     def _tick_out(self, u: np.ndarray | None) -> None:
         """The pilot's inputs held for the tick (`self.u`) and `Scene.apply_rotor(u)`."""
         if u is None:
@@ -366,19 +398,23 @@ class Simulation:
         rep = self.pilot.report()
         if rep is not None:
             self._take_report(rep)
+        lock = None if self._harpoon is None else self._deck_lock(t, x, ds)
         if self.air is not None:  # actuators, rotor in moving air, ground effect, drag
             u_cmd = _ZERO4 if u is None else np.asarray(u, dtype=float)
             gust = None if self.wind is None else np.asarray(self.wind.velocity(t), dtype=float)
             u_rotor, drag = self.air.tick(t, x, u, ds, gust)
             self._tick_out(u_rotor)
             self.u = u_cmd  # the pilot's command (the rotor's is the actuators')
-            sc.apply_external_force(drag)
+            sc.apply_external_force(drag if lock is None else drag + lock)
             wind = self.air.last_air_cg
         elif self.wind is None:
             wind = _ZERO3
+            if lock is not None:
+                sc.apply_external_force(lock)
         else:  # drag held over the tick (eq. 2.24)
             wind = np.asarray(self.wind.velocity(t), dtype=float)
-            sc.apply_external_force(drag_force(sc.params, x[VEL], wind))
+            drag = drag_force(sc.params, x[VEL], wind)
+            sc.apply_external_force(drag if lock is None else drag + lock)
         self.tick_t, self.tick_x = t, x
         listen = bool(self.sinks) or bool(self._rec_obs)
         poses = None
