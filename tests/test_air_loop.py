@@ -177,7 +177,7 @@ def test_presets_and_the_redesigned_cascade():
     assert REALISTIC_AIR_CASCADE.terminal_attitude_s > 0.0
     assert full.cascade == dataclasses.replace(REALISTIC_CASCADE, terminal_attitude_s=0.5,
                                                terminal_lead_s=0.1, terminal_hold_s=0.35,
-                                               thrust_observer_hz=4.0)
+                                               thrust_observer_hz=3.0)
     # realistic's: the landing's default with realistic_air's terminal attitude (gated on the
     # deck's rotation at t_m, DeckPredictionConfig.terminal_rate_deg_s)
     assert preset("realistic").cascade == dataclasses.replace(

@@ -93,18 +93,21 @@ def test_config_hash_and_row_inputs_are_unchanged():
     # same, realistic rows on eq. 6.1's deck fly differently; and with the contact logic past
     # t_m, DeckPredictionConfig.let_down_rate / let_down_gap / pad_track_s: realistic rows
     # touching down late fly differently; and with LandingConfig.replan_shift, on in the
-    # realistic preset: its receding replans fly differently)
-    assert CampaignConfig().hash() == "4bc40bb58eef4a18"
-    assert CampaignConfig(seed=1).hash() == "83e048984ff94640"
+    # realistic preset: its receding replans fly differently; and with
+    # CascadeConfig.thrust_observer_* and GearConfig.deck_lock / harpoon_* / grid_radius_m,
+    # on in realistic_air only: the other presets' rows fly as before)
+    assert CampaignConfig().hash() == "ccbec151e53006ec"
+    assert CampaignConfig(seed=1).hash() == "8605aa37bdc90d51"
     fast = CampaignConfig(**{k: v for k, v in FAST.items() if k != "progress"})
-    assert fast.hash() == "999a396d5d107fc2"
+    assert fast.hash() == "6a8a514b4db798ea"
     cfg = CampaignConfig(seed=1)
     digests = {i: _digest(sample_row(cfg, i)) for i in (0, 1, 2, 3, 17)}
     # (the row inputs carry the landing's sensing settings since the realistic preset, its
     # deck prediction settings since the deck predictors fly, and the RMS deck limits'
-    # settings since those: the default campaign's decks, starts and gusts are unchanged)
-    assert digests == {0: "51c2111bec7b9251", 1: "408babfc5101d565", 2: "efa0db50a9567103",
-                       3: "5585aea995017d4e", 17: "342aff7036ea041b"}
+    # settings since those, and the thrust observer's and the deck lock's since those: the
+    # default campaign's decks, starts and gusts are unchanged)
+    assert digests == {0: "02a472d6ed5a8822", 1: "7c6916e7b8b75295", 2: "24583f66d4a37eaf",
+                       3: "54f4517000908eaf", 17: "e4a635478d0afcda"}
     f0 = deck_features(build_input(sample_row(cfg, 0)).deck)  # a sea-state deck
     f1 = deck_features(build_input(sample_row(cfg, 1)).deck)  # an eq. 6.1 deck
     for got, want in ((f0, (0.9298650090986322, 0.8209586847229418, 3.1635178336083323)),

@@ -107,7 +107,7 @@ def test_config_refusals_and_the_presets():
         ThrustObserver(P, DT, 0.0)
     assert CascadeController(P, DT).thrust_observer is None  # off unless asked
     assert CascadeConfig().thrust_observer_hz == 0.0
-    assert REALISTIC_AIR_CASCADE.thrust_observer_hz == 4.0
+    assert REALISTIC_AIR_CASCADE.thrust_observer_hz == 3.0
     from heli_mj.missions.presets import preset
 
     assert preset("realistic").cascade.thrust_observer_hz == 0.0
@@ -161,7 +161,6 @@ def test_the_harpoon_pulls_along_the_normal_with_its_force_and_misses_off_the_gr
     force; with a grid too small to reach it misses and pulls nothing."""
     from heli_mj.missions.landing import land
     from heli_mj.missions.presets import preset
-
     from heli_mj.world.deck import SinusoidDeck
 
     base = preset("realistic")

@@ -304,7 +304,7 @@ def register(add) -> None:
 
     p = add("sweep", cmd_sweep, "the 14 landings of Table 7.1 beside the thesis's figures, "
             "with the thesis's assumptions and realistic sensing side by side")
-    add_config_options(p, LandingConfig, ("planner", "timing"))
+    add_config_options(p, LandingConfig, ("planner", "timing", "seed"))
     add_preset_options(p, default=SWEEP_PRESETS[0],
                        default_help=f"{' and '.join(SWEEP_PRESETS)} side by side")
     p.add_argument("--workers", type=int_arg("--workers", 1), default=argparse.SUPPRESS,

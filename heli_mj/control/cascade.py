@@ -94,13 +94,15 @@ REALISTIC_CASCADE = CascadeConfig(
 # after: in the sweep the skids met the deck from 0.19 s before t_m to 0.35 s after), 0.1 s
 # ahead (about the lag plus the 16 ms delay), the skids close about as fast as the centre of
 # gravity
-# and with the thrust observer (`thrust_observer`) at 4 Hz: the rotor in the wind, the wake
-# and ground effect delivered 40-50 N more than commanded at the landing moment, and the height
-# loop alone left the skids 10-13 cm above the deck at t_m (sweep at seeds 1-3: 12 / 42 safe;
-# with the observer 33 / 42, 32 at 8 Hz)
+# and with the thrust observer (`thrust_observer`) at 3 Hz: the rotor in the wind, the wake
+# and ground effect delivered 40-50 N more than commanded near the landing moment, and the
+# height loop alone left the skids 10-13 cm above the deck at t_m. Sweeps at seeds 0-5 with the
+# deck lock (`GearConfig.deck_lock`): 79 / 84 safe at 3 and 4 Hz, 73 / 84 at 2 Hz; the MuJoCo
+# delay margin (tools/delay_margin_mujoco.py, the observer's copy of the servos at the nominal
+# 16 ms): 60 ms at 3 Hz (64 ms diverges), 56 ms at 4 Hz, 64 ms at 2 Hz and without it
 REALISTIC_AIR_CASCADE = dataclasses.replace(
     REALISTIC_CASCADE, terminal_attitude_s=0.5, terminal_lead_s=0.1, terminal_hold_s=0.35,
-    thrust_observer_hz=4.0)
+    thrust_observer_hz=3.0)
 
 
 def terminal_weight(t: float, t_m: float, window_s: float, hold_s: float = 0.0) -> float:
