@@ -142,3 +142,15 @@ def test_a_thesis_campaign_folder_says_to_name_the_thesis_preset(tmp_path):
         from heli_mj.campaign.runners import run_campaign
 
         run_campaign(4, out_dir=other, base=preset("realistic"), progress=False)
+
+
+def test_sweep_seed_reaches_every_landing_and_bad_seeds_are_refused(monkeypatch):
+    flown = _fake_sweep(monkeypatch)
+    rc, out, err = run_main(["sweep", "--workers", "1", "--json", "--preset", "realistic_air",
+                             "--seed", "3"])
+    assert rc == 0, err
+    assert len(flown) == 14 and {c.seed for c in flown} == {3}
+    assert flown[0] == preset("realistic_air", seed=3)
+    for bad in ("-1", "x"):
+        rc, out, err = run_main(["sweep", "--workers", "1", "--seed", bad])
+        assert rc == 2 and "--seed" in err and len(err.strip().splitlines()) == 1, err
