@@ -5,7 +5,7 @@ The cascade (4.3.6) maps its collective T_M straight to the rotor's thrust, as t
 rotor model does (eq. 2.20). A real rotor at a fixed collective pitch delivers more or less
 than that as the air moves through it: in the wind over a tilted deck, with the airwake's up-
 and downwash and in ground effect, the thrust at one pitch moves by tens of newtons (measured
-in a realistic_air landing: 24 N commanded, 70-75 N delivered, 0.1 s before t_m), and the
+in a realistic_air landing: 24-32 N commanded, 70-75 N delivered, 0.1-0.3 s before t_m), and the
 height loop follows its reference by +-10 cm at the landing moment. The accelerometer sees the
 thrust directly: the specific force along the body's z axis is f_z = -(T + X_z) / m (T the
 main rotor's thrust along the shaft, X_z the fuselage's drag on that axis, FRD, so a

@@ -20,10 +20,10 @@ the damper as an explicit force, so c dt / inertia must stay below 1 (0.65 at th
 with 0.05 kg a drop test's peak load moved by 14 % between a 1 ms and a 0.5 ms step, with
 0.1 kg by 0.3 %.
 
-`deck_lock` "harpoon" (beyond the thesis): a ship's deck lock, as unmanned ship-borne
-helicopters land with it (a harpoon under the fuselage into a grid round the landing spot,
-as on the Camcopter S-100 and Fire Scout; manned Lynx and Wildcat use the same with their
-negative collective). `harpoon_delay_s` after the skids' first contact the harpoon, if the
+`deck_lock` "harpoon" (beyond the thesis): a ship's deck lock, a harpoon under the fuselage
+into a grid round the landing spot (the Westland Lynx's, held down by negative collective as
+here, and the securing systems offered for ship-borne unmanned helicopters).
+`harpoon_delay_s` after the skids' first contact the harpoon, if the
 centre of gravity is within `grid_radius_m` of the spot (along the deck), engages and from
 then on pulls the helicopter onto the deck along the deck's normal with `harpoon_force_n`
 (applied at the centre of gravity, straight below which the harpoon sits). It acts after the
