@@ -695,20 +695,57 @@ def bench_vision(frames: int = 40) -> dict:
             "vision_model_us": _vision_model_us()}
 
 
+def _proc_cpu() -> dict[int, tuple[int, float, bool]]:
+    """pid -> (parent pid, CPU seconds used, is a Ray worker), from /proc."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                st = f.read()
+            with open(f"/proc/{d}/cmdline", "rb") as f:
+                cmd = f.read()
+        except OSError:
+            continue
+        fields = st[st.rfind(")") + 2:].split()
+        worker = cmd.startswith(b"ray::") and b"Agent" not in cmd
+        out[int(d)] = (int(fields[1]), (int(fields[11]) + int(fields[12])) / tick, worker)
+    return out
+
+
+def _machine_busy_s() -> float:
+    """CPU seconds the whole machine has been busy (all cores, /proc/stat)."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:9]]
+    return (sum(v) - v[3] - v[4]) / os.sysconf("SC_CLK_TCK")
+
+
 def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
     """`ray_2_nodes_speedup`: the same n landings on a Ray cluster of 1 node of 1 CPU, then of
     2 nodes of 1 CPU (a second `ray start` joins the head), on this machine
-    (`heli_mj.campaign.local_cluster`); cluster start-up not counted. Where it can, this
-    section re-runs itself in a network namespace that has only loopback, so that the
-    cluster's traffic stays on 127.0.0.1."""
-    import os
+    (`heli_mj.campaign.local_cluster`, its lean test configuration), campaign wall times.
+    One driver stays connected through the timed campaigns of a cluster, after one
+    untimed campaign: its workers are started, have imported heli_mj and built a landing's
+    caches (cluster and worker start-up not counted). `ray_2_nodes_speedup_cold`: the same
+    campaigns each as its own Ray job, as `heli-mj campaign --backend ray --ray-address`
+    flies them, each starting its workers (~1.5 s that a second node does not shorten).
+    `ray_nodes_local_2_workers_s`: the same rows on the local process pool of 2 workers, in
+    the same session. During the timed 2-node campaign: `ray_2_nodes_ray_cpu_s`, the CPU
+    seconds of Ray's own processes (GCS, raylets, agents, autoscaler, the `ray start`
+    processes; workers not counted), `ray_2_nodes_driver_cpu_s` (this process, the campaign's
+    driver) and `ray_2_nodes_others_cpu_s`, what the rest of the machine used (another
+    user's load: a figure taken with more than a few tenths of a second of it is disturbed).
+    Where it can, this section re-runs itself in a network namespace that has only loopback,
+    so that the cluster's traffic stays on 127.0.0.1."""
     import shutil
     import subprocess
     import tempfile
     from pathlib import Path
 
     try:
-        import ray  # noqa: F401
+        import ray
     except ImportError:
         return {"ray_2_nodes_speedup": None, "ray_skipped": "ray is not installed"}
     from heli_mj.campaign import run_campaign
@@ -727,24 +764,53 @@ def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
                   file=sys.stderr)
 
     tmp = Path(tempfile.mkdtemp(prefix="heli_mj_bench_ray_"))
+    out: dict = {"ray_nodes_landings": n}
     try:
         with LocalRayCluster(nodes=1, cpus_per_node=1) as cluster:
-            def timed(name):
+            def timed(name, key=None, **kw):
+                kw = kw or {"backend": "ray", "ray_address": cluster.address}
+                roots = {p.pid for p in cluster._procs}
+                p0, busy0, me0 = _proc_cpu(), _machine_busy_s(), os.times()
                 t0 = time.perf_counter()
-                run_campaign(n, seed=seed, out_dir=tmp / name, backend="ray",
-                             ray_address=cluster.address, progress=False)
-                return time.perf_counter() - t0
+                run_campaign(n, seed=seed, out_dir=tmp / name, progress=False, **kw)
+                wall = time.perf_counter() - t0
+                p1, busy1, me1 = _proc_cpu(), _machine_busy_s(), os.times()
+                if key:
+                    ours = ray_cpu = 0.0
+                    for pid, (_, cpu, worker) in p1.items():
+                        used = cpu - p0.get(pid, (0, 0.0))[1]
+                        ppid, mine = pid, pid in roots
+                        while not mine and ppid > 1 and ppid in p1:
+                            ppid = p1[ppid][0]
+                            mine = ppid in roots
+                        if mine:
+                            ours += used
+                            ray_cpu += 0.0 if worker else used
+                    me = sum(me1[:4]) - sum(me0[:4])
+                    out.update({f"{key}_ray_cpu_s": ray_cpu, f"{key}_driver_cpu_s": me,
+                                f"{key}_others_cpu_s": busy1 - busy0 - ours - me})
+                return wall
 
-            timed("warm")  # workers started, imports done
-            t1 = timed("one_node")
+            ray.init(address=cluster.address, log_to_driver=False)
+            timed("warm")
+            t1 = timed("one_node", "ray_1_node")
+            ray.shutdown()
+            t1c = timed("one_node_cold")
             cluster.add_node()
             cluster.wait_for_nodes(2)
+            ray.init(address=cluster.address, log_to_driver=False)
             timed("warm2")
-            t2 = timed("two_nodes")
+            t2 = timed("two_nodes", "ray_2_nodes")
+            ray.shutdown()
+            t2c = timed("two_nodes_cold")
+            tl = timed("local", backend="local", workers=2)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    return {"ray_1_node_s": t1, "ray_2_nodes_s": t2, "ray_2_nodes_speedup": t1 / t2,
-            "ray_nodes_landings": n}
+    out.update({"ray_1_node_s": t1, "ray_2_nodes_s": t2, "ray_2_nodes_speedup": t1 / t2,
+                "ray_1_node_cold_s": t1c, "ray_2_nodes_cold_s": t2c,
+                "ray_2_nodes_speedup_cold": t1c / t2c, "ray_nodes_local_2_workers_s": tl,
+                "ray_nodes_load_avg": os.getloadavg()[0]})
+    return out
 
 
 class _Lazy:

@@ -13,6 +13,13 @@ every Ray process of the user.
     with LocalRayCluster(nodes=2) as c:
         run_campaign(..., backend="ray", ray_address=c.address)
 
+The cluster is a test cluster, and started lean: `TEST_SYSTEM_CONFIG` (given to the head,
+which hands it to every node, worker and driver of the cluster) keeps a worker leased to a
+campaign while the campaign has rows queued, and turns off Ray's metrics and task events,
+and no node runs a log monitor (the drivers here do not print their workers' output). A
+cluster started with `ray start` by hand, the one `--ray-address` connects to, keeps Ray's
+defaults: nothing here changes it.
+
 Ray gives its nodes the machine's network address even when told `--node-ip-address
 127.0.0.1` (it only keeps loopback when it finds no network). To keep a test cluster's traffic
 on loopback for certain, run the whole thing (nodes and driver) in a network namespace of its
@@ -21,6 +28,7 @@ own that has only `lo`: `loopback_only(cmd)` wraps a command so (`unshare -n`, a
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -33,6 +41,17 @@ from pathlib import Path
 from heli_mj.errors import HeliMjError
 
 _PACKAGE_ROOT = Path(__file__).resolve().parent.parent.parent
+
+# Ray's own defaults, changed for the test cluster only:
+# - worker_lease_timeout_milliseconds (Ray: 500): a driver hands a leased worker its next
+#   queued task only while the lease is younger than this; a landing takes longer, so with
+#   Ray's value every row returned the worker and asked for it again, and on the second node
+#   (granted by spillback from the head) that cost ~0.1 s a row, several times a campaign;
+# - enable_metrics_collection, task_events_report_interval_ms: the metrics and task events
+#   nobody reads here (no dashboard, no state API), sent from every process.
+TEST_SYSTEM_CONFIG = {"worker_lease_timeout_milliseconds": 60_000,
+                      "enable_metrics_collection": False,
+                      "task_events_report_interval_ms": 0}
 
 
 def loopback_only(cmd: list[str]) -> list[str] | None:
@@ -61,10 +80,16 @@ class LocalRayCluster:
     address: "127.0.0.1:PORT" for `ray.init(address=...)` / `--ray-address` from this
     machine."""
 
-    def __init__(self, nodes: int = 2, cpus_per_node: int = 1, timeout_s: float = 90.0):
+    def __init__(self, nodes: int = 2, cpus_per_node: int = 1, timeout_s: float = 90.0,
+                 system_config: dict | None = None, log_monitor: bool = False):
+        """`system_config`: Ray system config given to the head (None: `TEST_SYSTEM_CONFIG`,
+        {}: Ray's defaults); `log_monitor`: run Ray's log monitor on each node."""
         if nodes < 1 or cpus_per_node < 1:
             raise HeliMjError(f"LocalRayCluster nodes={nodes}, cpus_per_node={cpus_per_node}: "
                               "both must be >= 1")
+        self.system_config = dict(TEST_SYSTEM_CONFIG if system_config is None
+                                  else system_config)
+        self.log_monitor = bool(log_monitor)
         self.nodes = int(nodes)
         self.cpus_per_node = int(cpus_per_node)
         self.timeout_s = float(timeout_s)
@@ -102,11 +127,12 @@ class LocalRayCluster:
         self.address = f"127.0.0.1:{port}"
         self._log = (Path(self._tmp) / "ray_start.log").open("wb")
         cli = [sys.executable, "-m", "ray.scripts.scripts", "start"]
-        node = ["--node-ip-address", "127.0.0.1", "--num-cpus", str(self.cpus_per_node),
-                "--disable-usage-stats", "--block"]
+        head = ["--head", "--port", str(port), "--include-dashboard", "false",
+                "--temp-dir", self._tmp]
+        if self.system_config:
+            head += ["--system-config", json.dumps(self.system_config)]
         try:
-            self._spawn(cli + ["--head", "--port", str(port), "--include-dashboard", "false",
-                               "--temp-dir", self._tmp, *node])
+            self._spawn(cli + head + self._node_args())
             self._wait_for_port(port)
             for _ in range(self.nodes - 1):
                 self.add_node()
@@ -117,10 +143,8 @@ class LocalRayCluster:
 
     def add_node(self) -> None:
         """One more node joining the head."""
-        cli = [sys.executable, "-m", "ray.scripts.scripts", "start", "--address", self.address,
-               "--node-ip-address", "127.0.0.1", "--num-cpus", str(self.cpus_per_node),
-               "--disable-usage-stats", "--block"]
-        self._spawn(cli)
+        self._spawn([sys.executable, "-m", "ray.scripts.scripts", "start", "--address",
+                     self.address, *self._node_args()])
 
     def wait_for_nodes(self, n: int) -> None:
         """Until n nodes are alive (connects, counts, disconnects)."""
@@ -161,6 +185,11 @@ class LocalRayCluster:
             self._tmp = None
 
     # -- helpers -----------------------------------------------------------------------------
+    def _node_args(self) -> list[str]:
+        return ["--node-ip-address", "127.0.0.1", "--num-cpus", str(self.cpus_per_node),
+                "--include-log-monitor", str(self.log_monitor).lower(),
+                "--disable-usage-stats", "--block"]
+
     def _spawn(self, cmd: list[str]) -> None:
         self._procs.append(subprocess.Popen(cmd, env=self.env, stdout=self._log,
                                             stderr=subprocess.STDOUT,
