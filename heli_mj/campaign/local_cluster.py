@@ -15,8 +15,9 @@ every Ray process of the user.
 
 The cluster is a test cluster, and started lean: `TEST_SYSTEM_CONFIG` (given to the head,
 which hands it to every node, worker and driver of the cluster) keeps a worker leased to a
-campaign while the campaign has rows queued, and turns off Ray's metrics and task events,
-and no node runs a log monitor (the drivers here do not print their workers' output). A
+campaign for up to a minute while it has rows queued, turns off Ray's metrics and task events,
+and no node runs a log monitor (heli_mj's drivers connect with log_to_driver=False; with
+`log_monitor=True` a driver can have its workers' output printed). A
 cluster started with `ray start` by hand, the one `--ray-address` connects to, keeps Ray's
 defaults: nothing here changes it.
 
