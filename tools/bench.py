@@ -732,11 +732,12 @@ def bench_ray_nodes(n: int = 40, seed: int = 0) -> dict:
     campaigns each as its own Ray job, as `heli-mj campaign --backend ray --ray-address`
     flies them, each starting its workers (~1.5 s that a second node does not shorten).
     `ray_nodes_local_2_workers_s`: the same rows on the local process pool of 2 workers, in
-    the same session. During the timed 2-node campaign: `ray_2_nodes_ray_cpu_s`, the CPU
-    seconds of Ray's own processes (GCS, raylets, agents, autoscaler, the `ray start`
-    processes; workers not counted), `ray_2_nodes_driver_cpu_s` (this process, the campaign's
-    driver) and `ray_2_nodes_others_cpu_s`, what the rest of the machine used (another
-    user's load: a figure taken with more than a few tenths of a second of it is disturbed).
+    the same session. During the timed warm 2-node campaign: `ray_2_nodes_ray_cpu_s`, the CPU
+    seconds of Ray's own processes (GCS, raylets, agents, autoscaler, dashboard process, the
+    `ray start` processes; workers not counted), `ray_2_nodes_driver_cpu_s` (this process, the
+    campaign's driver) and `ray_2_nodes_others_cpu_s`, what the rest of the machine used
+    (another user's load: a figure taken with more than a few tenths of a second of it is
+    disturbed); `ray_1_node_*` the same for the warm 1-node campaign.
     Where it can, this section re-runs itself in a network namespace that has only loopback,
     so that the cluster's traffic stays on 127.0.0.1."""
     import shutil
