@@ -27,7 +27,8 @@ from heli_mj.files import atomic_output, locked_folders, writable_dir
 # land's own options -> [outputs] keys of a scenario file (the --no-* switches below)
 _OUTPUT_OPTIONS = {"out": "folder", "video": "video_file", "mcap": "mcap_file",
                    "plot": "plot_file", "fps": "fps", "size": "size", "view": "view",
-                   "shadows": "shadows", "log_rate": "log_rate_hz"}
+                   "shadows": "shadows", "log_rate": "log_rate_hz",
+                   "wind_arrows": "wind_arrows"}
 
 
 def _outputs_given(args) -> dict:
@@ -111,7 +112,8 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths, o) -> int:
         sinks.append(VideoSink(paths["video"], fps=o.fps, size=tuple(o.size), view=o.view,
                                shadows=o.shadows, reflections=o.reflections,
                                antialias=o.antialias, overlay=o.overlay, hold_s=o.hold_s,
-                               crf=o.crf, preset=o.x264_preset))
+                               crf=o.crf, preset=o.x264_preset,
+                               wind_arrows=o.wind_arrows))
         OUTPUTS.add(paths["video"], sinks[-1])
     live = None
     if args.live:  # serving from now on: a port in use is refused before the flight
@@ -129,7 +131,7 @@ def _fly_and_report(args, cfg, heli, deck, wind, paths, o) -> int:
 
         sinks.append(McapSink(paths.get("mcap"), rate_hz=o.log_rate_hz,
                               scene_hz=o.mcap_scene_hz, compression=o.mcap_compression,
-                              live=live))
+                              live=live, wind_arrows=o.wind_arrows))
         if "mcap" in paths:
             OUTPUTS.add(paths["mcap"], sinks[-1])
     if "plot" in paths:
@@ -284,6 +286,9 @@ def register(add) -> None:
                    help="camera view (default chase)")
     p.add_argument("--shadows", action="store_true", default=unset,
                    help="render shadows (2-3x slower: slower than real time at 640x480)")
+    p.add_argument("--wind-arrows", action="store_true", default=unset,
+                   help="draw the mean air round the spot (wind over deck, airwake) as "
+                        "arrows in the video and the MCAP scene")
     p.add_argument("--log-rate", type=finite("--log-rate", 0.0, 1000.0, open_lo=True),
                    default=unset, help="MCAP message rate (Hz, default 100)")
     p.add_argument("--live", action="store_true",

@@ -95,6 +95,8 @@ class OutputSpec:
     reflections: bool = setting(False, "render the sea's reflections (about 2x slower)")
     antialias: bool = setting(False, "4x multisampling (about 1.6x slower on a CPU renderer)")
     overlay: bool = setting(True, "video overlay: time, phase, height above the deck, verdict")
+    wind_arrows: bool = setting(False, "draw the mean air round the spot (wind over deck and "
+                                "airwake) as arrows in the video and the MCAP scene")
     hold_s: float = setting(1.5, "the video holds its last frame with the verdict this long, s",
                             lo=0.0, hi=60.0)
     crf: int = setting(23, "H.264 quality (lower is better, larger files)", lo=0, hi=51)

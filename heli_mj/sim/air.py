@@ -108,6 +108,12 @@ class AirLoop:
         s = self.airwake.velocity(p_ned - self.spot)  # ship axes = NED (heading north)
         return s.mean_wind, s.turbulence_scale
 
+    def mean_field(self, points_ned: np.ndarray) -> np.ndarray:
+        """(n, 3) NED m/s: the mean air at each point (the wind over deck reshaped by the
+        airwake), without the turbulence (what the video and the MCAP scene draw)."""
+        pts = np.asarray(points_ned, dtype=float).reshape(-1, 3)
+        return np.array([self._mean_at(p)[0] for p in pts]).reshape(-1, 3)
+
     def air_velocity(self, t: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(air velocity at the hub, at the centre of gravity), NED m/s."""
         R = rotation(x[EUL])

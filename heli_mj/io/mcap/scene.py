@@ -103,3 +103,24 @@ def body_primitives(model, body: int) -> dict[str, list]:
                 "bottom_scale": 1.0, "top_scale": 1.0, "color": col,
             })
     return out
+
+
+def arrow(start_mj, end_mj, rgba, diameter: float = 0.04) -> dict:
+    """A foxglove.ArrowPrimitive from `start_mj` to `end_mj` (world points; Foxglove's arrow
+    points along its pose's +x, so the pose turns +x onto the arrow)."""
+    a, b = np.asarray(start_mj, dtype=float), np.asarray(end_mj, dtype=float)
+    d = b - a
+    length = float(np.linalg.norm(d))
+    u = d / length if length > 0 else np.array([1.0, 0.0, 0.0])
+    # the shortest rotation taking (1, 0, 0) onto u: q = (1 + u_x, 0, -u_z, u_y) normalised
+    w, qv = 1.0 + u[0], np.array([0.0, -u[2], u[1]])
+    if w < 1e-9:  # u = -x: half a turn about z
+        w, qv = 0.0, np.array([0.0, 0.0, 1.0])
+    n = float(np.sqrt(w * w + qv @ qv))
+    head = min(0.3 * length, 0.15)
+    return {
+        "pose": {"position": vec(a), "orientation": {"x": qv[0] / n, "y": qv[1] / n,
+                                                     "z": qv[2] / n, "w": w / n}},
+        "shaft_length": max(length - head, 0.0), "shaft_diameter": diameter,
+        "head_length": head, "head_diameter": 2.5 * diameter, "color": _color(rgba),
+    }

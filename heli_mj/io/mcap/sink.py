@@ -44,6 +44,7 @@ from heli_mj.io.mcap.scene import (
     DECK,
     HELI,
     WORLD,
+    arrow,
     body_primitives,
     entity,
     line_strip,
@@ -51,6 +52,8 @@ from heli_mj.io.mcap.scene import (
     stamp,
     vec,
 )
+from heli_mj.io.wind_arrows import RGBA as WIND_RGBA
+from heli_mj.io.wind_arrows import wind_arrows
 from heli_mj.model.state import POS, VEL
 from heli_mj.serde import dumps
 from heli_mj.sim import frames
@@ -158,6 +161,8 @@ class McapSink:
                     connects late, shows them); 0 = only at the start
       compression   "zstd" (default), "lz4" or "none"; chunk_size in bytes
       live          a live server (`heli_mj.io.live.LiveServer`) that gets every message too
+      wind_arrows   draw the mean air round the spot as arrows in the scene (entity "wind",
+                    `heli_mj.io.wind_arrows`; nothing in a run without wind over deck)
     """
 
     def __init__(
@@ -168,6 +173,7 @@ class McapSink:
         compression: str = "zstd",
         chunk_size: int = 256 * 1024,
         live=None,
+        wind_arrows: bool = False,
     ):
         if path is None and live is None:
             raise ConfigError("McapSink needs a file path, a live server, or both")
@@ -185,6 +191,7 @@ class McapSink:
         self.scene_hz = float(scene_hz)
         self.compression = compression
         self.chunk_size = int(chunk_size)
+        self.wind_arrows = bool(wind_arrows)
         self._thread: _WriterThread | None = None
         self._k = 0
         self._k_scene = 0
@@ -238,6 +245,10 @@ class McapSink:
             (DECK, "deck", body_primitives(sc.model, sc.deck_body)),
             (HELI, "helicopter", body_primitives(sc.model, sc.heli_body)),
         ]
+        if self.wind_arrows:
+            arrows = [arrow(a, b, WIND_RGBA) for a, b in wind_arrows(sim)]
+            if arrows:
+                self._static.append((WORLD, "wind", {"arrows": arrows}))
         self._dp = dp.DeckPredictionLog(sim)
         if self._thread is not None:
             self._thread.start()

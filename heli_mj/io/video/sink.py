@@ -27,6 +27,8 @@ from heli_mj.io.video.cameras import VIEWS, CameraPose, camera_for, tan_half_fov
 from heli_mj.io.video.encoder import Encoder
 from heli_mj.io.video.overlay import draw_hud, sensing_label
 from heli_mj.io.video.renderer import Offscreen
+from heli_mj.io.wind_arrows import RGBA as WIND_RGBA
+from heli_mj.io.wind_arrows import wind_arrows
 from heli_mj.sim import frames
 
 
@@ -63,6 +65,7 @@ class VideoSink:
         hold_s: float = 1.5,
         crf: int = 23,
         preset: str = "veryfast",
+        wind_arrows: bool = False,
     ):
         self.path = Path(path)
         if self.path.suffix.lower() != ".mp4":
@@ -91,6 +94,8 @@ class VideoSink:
         self.hold_s = float(hold_s)
         self.crf = int(crf)
         self.preset = preset
+        self.wind_arrows = bool(wind_arrows)  # the mean air round the spot (io.wind_arrows)
+        self._arrows: list = []
         self.cameras: list[list[CameraPose]] = []  # per frame, one pose per viewport
         self.frame_times: list[float] = []
         self.frames_written = 0
@@ -133,6 +138,7 @@ class VideoSink:
             self._views = [(self.view, camera_for(self.view), (0, 0, w, h))]
         self._fovy = math.radians(float(sim.scene.model.vis.global_.fovy))
         self._blade = _geom_id(sim.scene.model, "blade_1")
+        self._arrows = wind_arrows(sim) if self.wind_arrows else []
         self._enc = Encoder(self.path, w, h, self.fps, self.crf, self.preset)
 
     def step(self, rec) -> None:
@@ -210,6 +216,8 @@ class VideoSink:
         gl.check_thread()
         data = self._sim.scene.data
         spin = self._spinner(rec) if self._blade >= 0 else None
+        if self._arrows:
+            spin = self._with_arrows(spin)
         n_deck = frames.vec_to_mj(rec.deck.normal_up)
         poses = []
         for view, cam, rect in self._views:
@@ -233,6 +241,24 @@ class VideoSink:
         if not self.overlay:
             return raw
         return draw_hud(raw, text, [(view, rect) for view, _, rect in self._views])
+
+    def _with_arrows(self, decorate):
+        """`decorate` (or nothing), then the wind arrows added to the scene's geoms."""
+        arrows = self._arrows
+
+        def draw(scn):
+            if decorate is not None:
+                decorate(scn)
+            for a, b in arrows:
+                if scn.ngeom >= scn.maxgeom:
+                    break
+                g = scn.geoms[scn.ngeom]
+                mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3),
+                                    np.eye(3).ravel(), np.array(WIND_RGBA, dtype=np.float32))
+                mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.04, a, b)
+                scn.ngeom += 1
+
+        return draw
 
     def _spinner(self, rec):
         """Turn the rotor blade about the mast while the rotor is on (decoration only)."""
