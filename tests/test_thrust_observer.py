@@ -17,22 +17,24 @@ P = HeliParams()
 DT = 0.004
 
 
-def _fly(obs: ThrustObserver, T_des: float, n: int, disturbance: float, lim=None):
+def _fly(obs: ThrustObserver, T_des, n: int, disturbance: float,
+         servos_config: ActuatorConfig | None = None):
     """n ticks of a rotor delivering its applied collective plus `disturbance` (N), measured
-    as the accelerometer would (f_z = -T / m). The rotor's servos are a second Actuators
-    object of the same configuration, fed what the observer sends. Returns the d history."""
+    as the accelerometer would (f_z = -T / m). `T_des`: the cascade's collective (N), or a
+    function of the tick k giving it. The rotor's servos are an Actuators object of
+    `servos_config` (default: the observer's own copy's configuration), fed what the observer
+    sends. Returns the d history, one entry per tick."""
     from heli_mj.model.actuators import Actuators
 
-    servos = Actuators(obs.model.config, DT)
-    started = False
+    schedule = T_des if callable(T_des) else (lambda k: T_des)
+    servos = Actuators(servos_config or obs.model.config, DT)
     ds, applied = [], None
-    for _ in range(n):
+    for k in range(n):
         if applied is not None:
             obs.update(-(applied + disturbance) / P.m)
-        u = obs.command(np.array([0.0, 0.0, T_des, 0.0]))
-        if not started:
+        u = obs.command(np.array([0.0, 0.0, schedule(k), 0.0]))
+        if k == 0:
             servos.reset(u)
-            started = True
         applied = float(servos.step(u)[2])
         ds.append(obs.d)
     return np.array(ds)
@@ -56,35 +58,16 @@ def test_the_estimate_is_a_first_order_lag_of_the_disturbance_at_its_bandwidth()
 def test_no_disturbance_through_the_servos_delay_and_rate_limit_reads_zero():
     # the observer's own copy of the servos: a collective step through the 16 ms delay and
     # the rate limit is not mistaken for a disturbance
-    from heli_mj.model.actuators import Actuators
-
     act = ActuatorConfig.realistic()
-    obs = ThrustObserver(P, DT, 4.0, act)
-    servos = Actuators(act, DT)
-    applied = None
-    for k in range(200):
-        T = 80.0 if k < 50 else (150.0 if k < 120 else 20.0)  # steps beyond the rate limit
-        if applied is not None:
-            obs.update(-applied / P.m)
-        u = obs.command(np.array([0.0, 0.0, T, 0.0]))
-        if k == 0:
-            servos.reset(u)
-        applied = float(servos.step(u)[2])
-        assert abs(obs.d) < 1e-9
+
+    def steps(k):  # steps beyond the rate limit
+        return 80.0 if k < 50 else (150.0 if k < 120 else 20.0)
+
+    d = _fly(ThrustObserver(P, DT, 4.0, act), steps, 200, 0.0)
+    assert np.max(np.abs(d)) < 1e-9
     # without the copy (ideal servos assumed) the same steps read as tens of newtons
-    naive = ThrustObserver(P, DT, 4.0)
-    servos = Actuators(act, DT)
-    applied, worst = None, 0.0
-    for k in range(200):
-        T = 80.0 if k < 50 else (150.0 if k < 120 else 20.0)
-        if applied is not None:
-            naive.update(-applied / P.m)
-        u = naive.command(np.array([0.0, 0.0, T, 0.0]))
-        if k == 0:
-            servos.reset(u)
-        applied = float(servos.step(u)[2])
-        worst = max(worst, abs(naive.d))
-    assert worst > 10.0
+    naive = _fly(ThrustObserver(P, DT, 4.0), steps, 200, 0.0, servos_config=act)
+    assert np.max(np.abs(naive)) > 10.0
 
 
 def test_hold_none_and_the_clamp():
