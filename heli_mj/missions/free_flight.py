@@ -39,14 +39,18 @@ class TrajectoryPilot(BasePilot):
 
     def command(self, obs):
         c = self.cascade
-        if c.thrust_observer is not None:  # the accelerometer's body-z specific force
-            imu = obs.readings.get("imu")
-            c.observe_thrust(None if imu is None else float(imu.value[5]),
-                             hold=bool(obs.weight_on_skids))
+        if c.thrust_observer is not None:
+            c.observe_thrust(self.specific_force_z(obs), hold=bool(obs.weight_on_skids))
         pos, vel, acc = self.trajectory(obs.t)
         self._target = (pos, vel, acc)
         self._ref = None  # built when asked for (a sink's record), not at every tick
         return self.cascade.command(obs.x, pos, vel, acc)
+
+    def specific_force_z(self, obs) -> float | None:
+        """The accelerometer's body-z specific force (m/s^2, FRD) for the cascade's thrust
+        observer: the IMU reading of the observation (None without one)."""
+        imu = obs.readings.get("imu")
+        return None if imu is None else float(imu.value[5])
 
     def reference(self):
         if self._ref is None and self._target is not None:

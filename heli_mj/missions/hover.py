@@ -67,8 +67,8 @@ class _HoverWatch:
 
 class _AccelerometerPilot(TrajectoryPilot):
     """The hover's pilot with the cascade's thrust observer on: the hover flies on perfect
-    sensing, so the observer reads the scene's accelerometer itself (exact, body z in FRD)
-    at each tick."""
+    sensing (no IMU reading), so the observer reads the scene's accelerometer itself (exact,
+    body z in FRD) at each tick."""
 
     def __init__(self, cascade: CascadeController, trajectory, scene: Scene):
         super().__init__(cascade, trajectory)
@@ -76,9 +76,8 @@ class _AccelerometerPilot(TrajectoryPilot):
         self._sd = scene.data.sensordata
         self._z = int(m.sensor_adr[m.sensor("imu_accel").id]) + 2  # FLU z = -FRD z
 
-    def command(self, obs):
-        self.cascade.observe_thrust(-float(self._sd[self._z]), hold=bool(obs.weight_on_skids))
-        return super().command(obs)
+    def specific_force_z(self, obs) -> float:
+        return -float(self._sd[self._z])
 
 
 def hover(cfg: HoverConfig | None = None, params: HeliParams | None = None,
