@@ -329,6 +329,15 @@ class Simulation:
         sc.prescribe_deck(ds)
         return sc.heli_state()
 
+    def _skids_loaded(self) -> bool:
+        """A skid in contact at the last physics step (the scene's skid contact sensors: the
+        truth)."""
+        sd = self._sensordata
+        for c in self._skid_found:
+            if sd[c] > 0.0:
+                return True
+        return False
+
     def _deck_lock(self, t: float, x: np.ndarray, ds: DeckState) -> np.ndarray | None:
         """The harpoon's pull (N, NED) on the helicopter this tick, or None
         (`GearConfig.deck_lock`): `harpoon_delay_s` after the skids' first contact it fires
@@ -337,8 +346,7 @@ class Simulation:
         minus the deck's normal from then on."""
         g = self._harpoon
         if self.deck_lock is None:
-            sd = self._sensordata
-            touching = any(sd[c] > 0.0 for c in self._skid_found)
+            touching = self._skids_loaded()
             if self._lock_contact_t is None:
                 if not touching:
                     return None
@@ -381,13 +389,7 @@ class Simulation:
         ds = self.deck.state(t)
         x = self._tick_in(ds)  # deck pose and velocity at the tick, feed-forward, state
         if self.perception is None:  # the truth: skids in contact at the last physics step
-            sd = self._sensordata
-            loaded = False
-            for c in self._skid_found:
-                if sd[c] > 0.0:
-                    loaded = True
-                    break
-            obs = Observation.perfect(t, x, ds, loaded)
+            obs = Observation.perfect(t, x, ds, self._skids_loaded())
         else:
             obs = self.perception.perceive(self, t, x, ds)
         self.tick_obs = obs
