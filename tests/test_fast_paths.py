@@ -703,3 +703,130 @@ def test_ekf_error_transition_kernel_is_the_array_form_bit_for_bit():
         F_ref[DTH, DBG] = -I3 * dt
         F_ref[DB, DB] = I3 * fb
         assert F_fast.tobytes() == F_ref.tobytes()
+
+
+def test_ekf_transition_inputs_and_process_noise_kernels_are_the_array_forms_bit_for_bit():
+    """`_kernels.nominal_step_mats`'s R, [u]x and [a]x against the numpy arrays
+    `Ekf._propagate` first built from the nominal step's aux, and `add_process_noise`
+    against `P.flat[::19] += q dt` then `P[d_b, d_b] += I c`: the same bits (signed zeros
+    included)."""
+    from heli_mj.estimation import _kernels
+    from heli_mj.estimation.ekf import DB, NE
+    rng = np.random.default_rng(9)
+    I3 = np.eye(3)
+    R, U, K = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    for k in range(5000):
+        x = rng.normal(size=19)
+        q = rng.normal(size=4)
+        x[6:10] = q / np.linalg.norm(q)
+        if k % 4 == 0:
+            x[10:16] = 0.0  # no biases: zero increments give signed zeros in the skews
+        dth = rng.normal(size=3) * float(rng.choice([0.0, 1e-9, 0.05]))
+        dv = rng.normal(size=3) * float(rng.choice([0.0, 0.1]))
+        dt = float(rng.choice([0.01, 0.009999999999996234, 0.004]))
+        xn, aux = np.empty(19), np.empty(_kernels.N_AUX)
+        xn2, aux2 = np.empty(19), np.empty(_kernels.N_AUX)
+        args = (x, *map(float, dth), *map(float, dv), dt, 9.81, 0.2)
+        _kernels.nominal_step(*args, xn, aux)
+        _kernels.nominal_step_mats(*args, xn2, aux2, R, U, K)
+        assert xn.tobytes() == xn2.tobytes() and aux.tobytes() == aux2.tobytes()
+        r00, r01, r02, r10, r11, r12, r20, r21, r22, u0, u1, u2, a0, a1, a2, fb = aux.tolist()
+        R_ref = np.array([[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
+        U_ref = np.array([[0.0, -u2, u1], [u2, 0.0, -u0], [-u1, u0, 0.0]])
+        K_ref = np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
+        assert R.tobytes() == R_ref.tobytes()
+        assert U.tobytes() == U_ref.tobytes() and K.tobytes() == K_ref.tobytes()
+        P = rng.normal(size=(NE, NE)) * rng.choice([0.0, 1e-3, 1.0])
+        if k % 3 == 0:
+            P[DB, DB] = -0.0  # a signed zero numpy's += of I c turns positive
+        q_diag = np.repeat([0.0, 0.3, 1e-4, 1e-7, 2e-6, 0.0], 3)
+        b_var = float(rng.choice([0.0, 4e-4]))
+        P_ref = P.copy()
+        P_ref.flat[::NE + 1] += q_diag * dt
+        if b_var:
+            P_ref[DB, DB] += I3 * (b_var * (1.0 - fb * fb))
+        _kernels.add_process_noise(P, q_diag, dt, bool(b_var),
+                                   b_var * (1.0 - fb * fb) if b_var else 0.0)
+        assert P.tobytes() == P_ref.tobytes()
+
+
+def _imu_accumulate_reference(acc, samples, period):
+    """`Ekf._add_imu` as first written, sample by sample in Python floats: the accumulation
+    dict `acc` advanced; the indices after which a filter step was due, with its (dth, dv,
+    dt), the accumulation then restarted."""
+    steps = []
+    for i, (t, u) in enumerate(samples):
+        u = list(u)
+        if acc["u_prev"] is None:
+            acc["u_prev"] = u
+        dt = t - acc["t_prev"]
+        if dt <= 0.0:
+            continue
+        up, th, dv = acc["u_prev"], acc["th"], acc["dv"]
+        w0, w1, w2 = 0.5 * (up[0] + u[0]), 0.5 * (up[1] + u[1]), 0.5 * (up[2] + u[2])
+        f0, f1, f2 = 0.5 * (up[3] + u[3]), 0.5 * (up[4] + u[4]), 0.5 * (up[5] + u[5])
+        h = 0.5 * dt
+        m0, m1, m2 = th[0] + h * w0, th[1] + h * w1, th[2] + h * w2
+        dv[0] += (f0 + m1 * f2 - m2 * f1) * dt
+        dv[1] += (f1 + m2 * f0 - m0 * f2) * dt
+        dv[2] += (f2 + m0 * f1 - m1 * f0) * dt
+        th[0] += w0 * dt
+        th[1] += w1 * dt
+        th[2] += w2 * dt
+        acc["acc_dt"] += dt
+        acc["u_prev"], acc["t_prev"], acc["imu_dt"] = u, t, dt
+        acc["gyro_last"] = u[:3]
+        if acc["acc_dt"] >= period:
+            steps.append((i + 1, list(th), list(dv), acc["acc_dt"]))
+            acc["th"], acc["dv"], acc["acc_dt"] = [0.0] * 3, [0.0] * 3, 0.0
+    return steps
+
+
+def test_ekf_imu_accumulation_kernel_is_the_per_sample_floats_bit_for_bit():
+    """`_kernels.imu_accumulate` (the EKF's IMU integration between filter steps) against
+    the per-sample Python floats it replaced, over random ticks of samples: 1 kHz with
+    jitter, repeated and earlier stamps (skipped), a first sample at the start time, large
+    and zero readings; the same filter steps (where, dth, dv, dt) and the same state after
+    every tick (previous sample, its time and interval, the latest gyro), bit for bit."""
+    from heli_mj.estimation import _kernels as K
+    rng = np.random.default_rng(10)
+    period = 0.01 - 1e-9
+    for run in range(60):
+        t0 = float(rng.choice([0.0, 3.25]))
+        st = np.zeros(K.IMU_STATE)
+        st[K.S_T], st[K.S_IMU_DT] = t0, 0.001
+        acc = dict(u_prev=None, t_prev=t0, th=[0.0] * 3, dv=[0.0] * 3, acc_dt=0.0,
+                   imu_dt=0.001, gyro_last=[0.0] * 3)
+        t = t0 if run % 2 else t0 + 0.0005
+        for _tick in range(60):
+            n = int(rng.integers(1, 9))
+            samples = []
+            for _ in range(n):
+                u = rng.normal(size=6) * rng.choice([0.0, 1e-3, 1.0, 50.0])
+                samples.append((t, u))
+                r = rng.random()
+                t = t if r < 0.05 else (t - 0.0004 if r < 0.08 else t + 0.001 + 1e-6 * r)
+            ref = _imu_accumulate_reference(acc, samples, period)
+            u_arr = np.array([s[1] for s in samples])
+            t_arr = np.array([s[0] for s in samples])
+            got, i = [], 0
+            while True:
+                i = K.imu_accumulate(u_arr, t_arr, i, st, period)
+                if i < 0:
+                    break
+                got.append((i, st[K.S_DTH:K.S_DTH + 3].tolist(), st[K.S_DV:K.S_DV + 3].tolist(),
+                            float(st[K.S_ACC_DT])))
+                st[K.S_ACC_DT] = 0.0
+                st[K.S_DTH:K.S_DV + 3] = 0.0
+            for a, b in zip(got, ref, strict=True):
+                assert a[0] == b[0]
+                assert (np.array([*a[1], *a[2], a[3]]).tobytes()
+                        == np.array([*b[1], *b[2], b[3]]).tobytes())
+            assert (st[K.S_HAVE_U] != 0.0) == (acc["u_prev"] is not None)
+            if acc["u_prev"] is not None:
+                assert st[K.S_U:K.S_U + 6].tobytes() == np.array(acc["u_prev"]).tobytes()
+            assert st[K.S_T] == acc["t_prev"] and st[K.S_IMU_DT] == acc["imu_dt"]
+            assert st[K.S_ACC_DT] == acc["acc_dt"]
+            assert (st[K.S_DTH:K.S_DV + 3].tobytes()
+                    == np.array(acc["th"] + acc["dv"]).tobytes())
+            assert st[K.S_GYRO:K.S_GYRO + 3].tobytes() == np.array(acc["gyro_last"]).tobytes()

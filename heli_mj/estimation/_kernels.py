@@ -13,9 +13,14 @@ import math
 
 from heli_mj._jit import HAVE_NUMBA, njit
 
-__all__ = ["HAVE_NUMBA", "N_AUX", "nominal_step"]
+__all__ = ["HAVE_NUMBA", "IMU_STATE", "N_AUX", "add_process_noise",
+           "error_transition_blocks", "imu_accumulate", "nominal_step", "nominal_step_mats"]
 
 N_AUX = 16  # `nominal_step`'s aux: R (9, row by row), u = dv - b_a dt (3), a = dth - b_g dt (3), fb
+# `imu_accumulate`'s state: t_prev, acc_dt, imu_dt, the accumulated delta angle (3) and delta
+# velocity (3), the previous sample u_prev (6), whether there is one, the latest gyro sample (3)
+S_T, S_ACC_DT, S_IMU_DT, S_DTH, S_DV, S_U, S_HAVE_U, S_GYRO = 0, 1, 2, 3, 6, 9, 15, 16
+IMU_STATE = 19
 
 
 @njit(cache=True)
@@ -85,3 +90,86 @@ def error_transition_blocks(F, R, RdvX, K, KK, dt, h, fb):
             F[6 + i, 6 + j] = (e - K[i, j]) + 0.5 * KK[i, j]
             F[6 + i, 9 + j] = -e * dt
             F[15 + i, 15 + j] = e * fb
+
+
+@njit(cache=True)
+def nominal_step_mats(x, d0, d1, d2, v0, v1, v2, dt, gravity, tau, xn, aux, R, U, K):
+    """`nominal_step`, and the 3 x 3 matrices the error transition is built from, into R,
+    U and K: R(q) of eq. 2.10 (aux's first nine, row by row), U = [u]x and K = [a]x (the
+    skew matrices of aux's u = dv - b_a dt and a = dth - b_g dt, with positive zeros on the
+    diagonal, as the numpy arrays written out element by element)."""
+    nominal_step(x, d0, d1, d2, v0, v1, v2, dt, gravity, tau, xn, aux)
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = aux[3 * i + j]
+    u0, u1, u2, a0, a1, a2 = aux[9], aux[10], aux[11], aux[12], aux[13], aux[14]
+    U[0, 0], U[0, 1], U[0, 2] = 0.0, -u2, u1
+    U[1, 0], U[1, 1], U[1, 2] = u2, 0.0, -u0
+    U[2, 0], U[2, 1], U[2, 2] = -u1, u0, 0.0
+    K[0, 0], K[0, 1], K[0, 2] = 0.0, -a2, a1
+    K[1, 0], K[1, 1], K[1, 2] = a2, 0.0, -a0
+    K[2, 0], K[2, 1], K[2, 2] = -a1, a0, 0.0
+
+
+@njit(cache=True)
+def add_process_noise(P, q, dt, deck, c):
+    """The process noise of one step added to the propagated covariance P (18 x 18) in
+    place: P[k, k] += q[k] dt (q the noise per second on each error state), then, with
+    `deck`, the deck error's drive c on its block, P[d_b, d_b] += I c (the identity's zeros
+    added too, as numpy's `+=` of I * c does)."""
+    n = P.shape[0]
+    for k in range(n):
+        P[k, k] = P[k, k] + q[k] * dt
+    if deck:
+        for i in range(3):
+            for j in range(3):
+                e = 1.0 if i == j else 0.0
+                P[15 + i, 15 + j] = P[15 + i, 15 + j] + e * c
+
+
+@njit(cache=True)
+def imu_accumulate(u, t, i0, st, period):
+    """The IMU samples u[i] (gyro (3), accel (3), FRD) valid at t[i], from i0 on, integrated
+    into the accumulation state st (`IMU_STATE`, the layout of the `S_*` offsets) between
+    consecutive samples with their mean (trapezoid): the delta angle dth += w dt and the delta
+    velocity dv += (f + (dth + w dt / 2) x f) dt (the interval's specific force in the body
+    frame at the start of the accumulation); a sample not later than the previous one is
+    skipped (the first one only becomes the previous sample). Stops after the sample that
+    brings the accumulated time to `period` (a filter step is due) and returns the index
+    after it; -1 when the samples are used up without one."""
+    n = u.shape[0]
+    for i in range(i0, n):
+        ti = t[i]
+        if st[S_HAVE_U] == 0.0:
+            for k in range(6):
+                st[S_U + k] = u[i, k]
+            st[S_HAVE_U] = 1.0
+        dt = ti - st[S_T]
+        if dt <= 0.0:
+            continue
+        w0 = 0.5 * (st[S_U] + u[i, 0])
+        w1 = 0.5 * (st[S_U + 1] + u[i, 1])
+        w2 = 0.5 * (st[S_U + 2] + u[i, 2])
+        f0 = 0.5 * (st[S_U + 3] + u[i, 3])
+        f1 = 0.5 * (st[S_U + 4] + u[i, 4])
+        f2 = 0.5 * (st[S_U + 5] + u[i, 5])
+        h = 0.5 * dt
+        m0 = st[S_DTH] + h * w0
+        m1 = st[S_DTH + 1] + h * w1
+        m2 = st[S_DTH + 2] + h * w2
+        st[S_DV] = st[S_DV] + (f0 + m1 * f2 - m2 * f1) * dt
+        st[S_DV + 1] = st[S_DV + 1] + (f1 + m2 * f0 - m0 * f2) * dt
+        st[S_DV + 2] = st[S_DV + 2] + (f2 + m0 * f1 - m1 * f0) * dt
+        st[S_DTH] = st[S_DTH] + w0 * dt
+        st[S_DTH + 1] = st[S_DTH + 1] + w1 * dt
+        st[S_DTH + 2] = st[S_DTH + 2] + w2 * dt
+        st[S_ACC_DT] = st[S_ACC_DT] + dt
+        for k in range(6):
+            st[S_U + k] = u[i, k]
+        st[S_T] = ti
+        st[S_IMU_DT] = dt
+        for k in range(3):
+            st[S_GYRO + k] = u[i, k]
+        if st[S_ACC_DT] >= period:
+            return i + 1
+    return -1

@@ -316,13 +316,17 @@ class Ekf:
                                   cfg.gyro_bias_noise ** 2, cfg.accel_bias_noise ** 2, 0.0], 3)
         self._b_var = cfg.deck_error_std ** 2
         self._F = np.eye(NE)  # the error transition's buffer (see _propagate)
+        # _propagate's other buffers: the kernel's aux, R, [u]x, [a]x, R [u]x, [a]x^2, F P
+        self._aux = np.empty(_kernels.N_AUX)
+        self._R, self._U, self._K, self._RdvX, self._KK = (np.empty((3, 3)) for _ in range(5))
+        self._FP = np.empty((NE, NE))
+        self._gravity, self._tau = float(cfg.gravity), float(cfg.deck_error_tau_s)
 
-        # IMU accumulation since the last kept step
-        self._u_prev: list[float] | None = None
-        self._t_prev = float(t0)
-        self._acc_dth, self._acc_dv, self._acc_dt = [0.0] * 3, [0.0] * 3, 0.0
-        self._gyro_last = [0.0] * 3
-        self._imu_dt = 0.001
+        # IMU accumulation since the last kept step (`_kernels.imu_accumulate`'s layout):
+        # the latest sample's time, no previous sample, a 1 ms sample interval until one
+        self._imu = np.zeros(_kernels.IMU_STATE)
+        self._imu[_kernels.S_T] = float(t0)
+        self._imu[_kernels.S_IMU_DT] = 0.001
         self._pending: list[Measurement] = []
         # per kind: fused, rejected (gate or model), too_old (beyond the buffer), ignored
         self.stats: defaultdict[str, Counter] = defaultdict(Counter)
@@ -334,61 +338,63 @@ class Ekf:
         # the nominal state in one compiled call (`_kernels.nominal_step`: the floats of
         # eq. 2.10, dv_n = R dv + g dt and q (x) Exp(dtheta)); aux: R, u, a and fb for F
         xn = np.empty(19)
-        aux = np.empty(_kernels.N_AUX)
-        _kernels.nominal_step(x, float(dth[0]), float(dth[1]), float(dth[2]), float(dv[0]),
-                              float(dv[1]), float(dv[2]), float(dt), self.config.gravity,
-                              self.config.deck_error_tau_s, xn, aux)
+        aux = self._aux
+        d0, d1, d2 = dth
+        v0, v1, v2 = dv
         if not cov:
+            _kernels.nominal_step(x, float(d0), float(d1), float(d2), float(v0), float(v1),
+                                  float(v2), float(dt), self._gravity, self._tau, xn, aux)
             return xn, None
         # first-order error transition over the step (Sola sec. 5.4, local attitude error);
-        # the constant blocks of the buffer F stay as set in __init__
-        F = self._F
-        r00, r01, r02, r10, r11, r12, r20, r21, r22, u0, u1, u2, a0, a1, a2, fb = aux.tolist()
-        h = 0.5 * dt
-        R = np.array([[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]])
-        RdvX = R @ np.array([[0.0, -u2, u1], [u2, 0.0, -u0], [-u1, u0, 0.0]])
-        K = np.array([[0.0, -a2, a1], [a2, 0.0, -a0], [-a1, a0, 0.0]])
+        # the constant blocks of the buffer F stay as set in __init__. The kernel also
+        # writes R(q), U = [u]x and K = [a]x (u = dv - b_a dt, a = dth - b_g dt) into
+        # their buffers.
+        R, U, K, RdvX, KK = self._R, self._U, self._K, self._RdvX, self._KK
+        _kernels.nominal_step_mats(x, float(d0), float(d1), float(d2), float(v0), float(v1),
+                                   float(v2), float(dt), self._gravity, self._tau, xn, aux,
+                                   R, U, K)
+        fb = float(aux[15])
+        np.matmul(R, U, out=RdvX)
+        np.matmul(K, K, out=KK)
         # F[dp, dv] = I dt, F[dp, dtheta] = -h RdvX, F[dp, db_a] = -h dt R, F[dv, dtheta] =
         # -RdvX, F[dv, db_a] = -R dt, F[dtheta, dtheta] = I - K + K K / 2 (Exp(-dtheta), to
         # second order), F[dtheta, db_g] = -I dt, F[d_b, d_b] = I fb: one compiled call
-        _kernels.error_transition_blocks(F, R, RdvX, K, K @ K, float(dt), float(h), fb)
-        Pn = F @ P @ F.T
-        Pn.flat[::NE + 1] += self._q_diag * dt
-        if self._b_var:  # its drive keeps its variance: sigma^2 (1 - exp(-2 dt / tau))
-            Pn[DB, DB] += _I3 * (self._b_var * (1.0 - fb * fb))
+        F = self._F
+        dt = float(dt)
+        _kernels.error_transition_blocks(F, R, RdvX, K, KK, dt, 0.5 * dt, fb)
+        Pn = np.matmul(np.matmul(F, P, out=self._FP), F.T)  # F P F^T
+        # Q dt on the diagonal; the deck error's drive keeps its variance: sigma^2 (1 -
+        # exp(-2 dt / tau))
+        b_var = self._b_var
+        _kernels.add_process_noise(Pn, self._q_diag, dt, bool(b_var),
+                                   b_var * (1.0 - fb * fb) if b_var else 0.0)
         return xn, Pn
 
-    def _add_imu(self, m: Measurement) -> None:
-        t, u = m.t_valid, m.value.tolist()
-        if self._u_prev is None:
-            self._u_prev = u
-        dt = t - self._t_prev
-        if dt <= 0.0:
-            return
-        up, th, dv = self._u_prev, self._acc_dth, self._acc_dv
-        w0, w1, w2 = 0.5 * (up[0] + u[0]), 0.5 * (up[1] + u[1]), 0.5 * (up[2] + u[2])
-        f0, f1, f2 = 0.5 * (up[3] + u[3]), 0.5 * (up[4] + u[4]), 0.5 * (up[5] + u[5])
-        h = 0.5 * dt
-        m0, m1, m2 = th[0] + h * w0, th[1] + h * w1, th[2] + h * w2
-        # the interval's specific force in the body frame at the start of the accumulation
-        dv[0] += (f0 + m1 * f2 - m2 * f1) * dt
-        dv[1] += (f1 + m2 * f0 - m0 * f2) * dt
-        dv[2] += (f2 + m0 * f1 - m1 * f0) * dt
-        th[0] += w0 * dt
-        th[1] += w1 * dt
-        th[2] += w2 * dt
-        self._acc_dt += dt
-        self._u_prev, self._t_prev, self._imu_dt = u, t, dt
-        self._gyro_last = u[:3]
-        if self._acc_dt >= self._dt - 1e-9:
+    def _add_imu(self, imu: list[Measurement]) -> None:
+        """The IMU samples `imu` (in time order) integrated into the accumulation since the
+        last kept step (`_kernels.imu_accumulate`: the trapezoid of consecutive samples, the
+        delta velocity in the body frame at the accumulation's start), a filter step kept
+        each time the accumulation reaches the filter's period."""
+        u = np.array([m.value for m in imu], dtype=float)
+        t = np.array([m.t_valid for m in imu], dtype=float)
+        st = self._imu
+        period = self._dt - 1e-9
+        i = 0
+        while True:
+            i = _kernels.imu_accumulate(u, t, i, st, period)
+            if i < 0:
+                return
+            t_step, dt = imu[i - 1].t_valid, float(st[_kernels.S_ACC_DT])
+            dth_a = st[_kernels.S_DTH:_kernels.S_DTH + 3].copy()
+            dv_a = st[_kernels.S_DV:_kernels.S_DV + 3].copy()
             last = self._steps[-1]
-            dth_a, dv_a = np.array(th), np.array(dv)
-            x, P = self._propagate(last.x, last.P, dth_a, dv_a, self._acc_dt)
-            self._steps.append(_Step(t, x, P, dth_a, dv_a, self._acc_dt))
-            self._times.append(t)
-            self._acc_dth, self._acc_dv, self._acc_dt = [0.0] * 3, [0.0] * 3, 0.0
-            if self._times[0] < t - self.config.buffer_s - 50 * self._dt:
-                k = bisect.bisect_left(self._times, t - self.config.buffer_s)
+            x, P = self._propagate(last.x, last.P, dth_a, dv_a, dt)
+            self._steps.append(_Step(t_step, x, P, dth_a, dv_a, dt))
+            self._times.append(t_step)
+            st[_kernels.S_ACC_DT] = 0.0
+            st[_kernels.S_DTH:_kernels.S_DV + 3] = 0.0
+            if self._times[0] < t_step - self.config.buffer_s - 50 * self._dt:
+                k = bisect.bisect_left(self._times, t_step - self.config.buffer_s)
                 del self._steps[:k], self._times[:k]
 
     # ---- corrections ------------------------------------------------------------------
@@ -583,10 +589,10 @@ class Ekf:
                 self._pending.append(m)
             else:
                 self.stats[m.kind]["ignored"] += 1
-        if len(imu) > 1:
-            imu.sort(key=lambda m: m.t_valid)
-        for m in imu:
-            self._add_imu(m)
+        if imu:
+            if len(imu) > 1:
+                imu.sort(key=lambda m: m.t_valid)
+            self._add_imu(imu)
         if self._pending:
             t_last, t_first = self._times[-1], self._times[0]
             ready, keep = [], []
@@ -610,18 +616,23 @@ class Ekf:
         the estimate is of the state the pilot acts on."""
         s = self._steps[-1]
         x = s.x
-        if self._acc_dt > 0.0:
-            x, _ = self._propagate(x, s.P, self._acc_dth, self._acc_dv, self._acc_dt, cov=False)
-        t_est = self._t_prev if self._u_prev is not None else s.t
-        if t is not None and self._u_prev is not None and t > t_est + 1e-12:
+        st = self._imu.tolist()
+        K = _kernels
+        acc_dt = st[K.S_ACC_DT]
+        if acc_dt > 0.0:
+            x, _ = self._propagate(x, s.P, st[K.S_DTH:K.S_DTH + 3], st[K.S_DV:K.S_DV + 3],
+                                   acc_dt, cov=False)
+        have_u = st[K.S_HAVE_U] != 0.0
+        t_est = st[K.S_T] if have_u else s.t
+        if t is not None and have_u and t > t_est + 1e-12:
             h = t - t_est
-            u = self._u_prev
+            u = st[K.S_U:K.S_U + 6]
             x, _ = self._propagate(x, s.P, (u[0] * h, u[1] * h, u[2] * h),
                                    (u[3] * h, u[4] * h, u[5] * h), h, cov=False)
             t_est = t
         out = np.empty(NX)
         out[0:6] = x[0:6]
         out[EUL] = _euler(x[6:10])
-        out[RATE] = np.array(self._gyro_last) - x[10:13]
+        out[RATE] = np.array(st[K.S_GYRO:K.S_GYRO + 3]) - x[10:13]
         return Estimate(t_est, out, x[6:10].copy(), x[10:13].copy(), x[13:16].copy(), s.P,
-                        self.config.gyro_noise ** 2 / self._imu_dt, x[16:19].copy())
+                        self.config.gyro_noise ** 2 / st[K.S_IMU_DT], x[16:19].copy())
