@@ -14,7 +14,8 @@ import math
 from heli_mj._jit import HAVE_NUMBA, njit
 
 __all__ = ["HAVE_NUMBA", "IMU_STATE", "N_AUX", "add_process_noise",
-           "error_transition_blocks", "imu_accumulate", "nominal_step", "nominal_step_mats"]
+           "error_transition_blocks", "imu_accumulate", "imu_step_rows", "nominal_step",
+           "nominal_step_mats"]
 
 N_AUX = 16  # `nominal_step`'s aux: R (9, row by row), u = dv - b_a dt (3), a = dth - b_g dt (3), fb
 # `imu_accumulate`'s state: t_prev, acc_dt, imu_dt, the accumulated delta angle (3) and delta
@@ -173,3 +174,28 @@ def imu_accumulate(u, t, i0, st, period):
         if st[S_ACC_DT] >= period:
             return i + 1
     return -1
+
+
+@njit(cache=True)
+def imu_step_rows(sd, gc, ac, prev, have_prev, h, rows):
+    """The IMU's inputs of one tick's physics steps (`Onboard.observe_block`), FLU, into rows
+    (n, 6): for step j, the gyro of sensordata row j (columns gc, gc + 1, gc + 2) and the
+    previous step's accelerometer f (columns ac...; row j - 1, or `prev` for row 0 when
+    `have_prev`, else row 0's own) turned into the body frame at the step's middle,
+    f - (omega h / 2) x f. `prev` then holds the last row's accelerometer."""
+    n = sd.shape[0]
+    c = 0.5 * h
+    for j in range(n):
+        if j > 0:
+            p0, p1, p2 = sd[j - 1, ac], sd[j - 1, ac + 1], sd[j - 1, ac + 2]
+        elif have_prev:
+            p0, p1, p2 = prev[0], prev[1], prev[2]
+        else:
+            p0, p1, p2 = sd[0, ac], sd[0, ac + 1], sd[0, ac + 2]
+        g0, g1, g2 = sd[j, gc], sd[j, gc + 1], sd[j, gc + 2]
+        w0, w1, w2 = c * g0, c * g1, c * g2
+        rows[j, 0], rows[j, 1], rows[j, 2] = g0, g1, g2
+        rows[j, 3] = p0 - (w1 * p2 - w2 * p1)
+        rows[j, 4] = p1 - (w2 * p0 - w0 * p2)
+        rows[j, 5] = p2 - (w0 * p1 - w1 * p0)
+    prev[0], prev[1], prev[2] = sd[n - 1, ac], sd[n - 1, ac + 1], sd[n - 1, ac + 2]

@@ -53,6 +53,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from heli_mj.errors import ConfigError
+from heli_mj.estimation import _kernels
 from heli_mj.estimation.ekf import DB, DECK_KINDS, DP, Ekf, EkfConfig, Estimate, quat_from_euler
 from heli_mj.estimation.relative_velocity import AveragedForecast, RelativeVelocityFilter
 from heli_mj.estimation.ship_reference import ShipReference
@@ -217,7 +218,9 @@ class Onboard:
         self.estimate: Estimate | None = None
         self.latest: dict[str, Measurement] = {}  # the latest reading of every sensor
         self._arrived: list[Measurement] = []
-        self._accel_prev: np.ndarray | None = None  # the last physics step's accelerometer (FLU)
+        # the last physics step's accelerometer (FLU), once there is one
+        self._accel_prev = np.zeros(3)
+        self._have_accel_prev = False
         self.errors: list[tuple[float, np.ndarray]] = []  # (t, (dp, dv, dTheta (rad)))
         # (t, (dp, dv)) of the position and velocity relative to the pad
         self.rel_errors: list[tuple[float, np.ndarray]] = []
@@ -248,42 +251,41 @@ class Onboard:
         # MuJoCo's FLU body axes: FLU -> FRD flips two axes, which commutes with the cross
         # product bit for bit.
         h = block.dt
-        gyro = sd[:, self._gyro]
-        accel = sd[:, self._accel]
-        prev = np.empty_like(accel)
-        prev[0] = accel[0] if self._accel_prev is None else self._accel_prev
-        prev[1:] = accel[:-1]
-        self._accel_prev = accel[-1].copy()
-        w = 0.5 * h * gyro
-        f = np.empty_like(prev)
-        f[:, 0] = w[:, 1] * prev[:, 2] - w[:, 2] * prev[:, 1]
-        f[:, 1] = w[:, 2] * prev[:, 0] - w[:, 0] * prev[:, 2]
-        f[:, 2] = w[:, 0] * prev[:, 1] - w[:, 1] * prev[:, 0]
-        f = prev - f
+        rows = np.empty((n, 6))  # gyro, then the step-corrected accelerometer (FLU)
+        _kernels.imu_step_rows(sd, self._gyro.start, self._accel.start, self._accel_prev,
+                               self._have_accel_prev, h, rows)
+        self._have_accel_prev = True
         t_imu = [t - 0.5 * h for t in times]
         # each sensor over the tick's steps in turn: the same readings, in the same order per
         # kind, as sampling every sensor at every step (the filter orders them by time)
         if self._imu_block:
-            out += imu.sample_block(t_imu, np.hstack([gyro, f]), _GYRO_COLS, _ACCEL_COLS)
+            out += imu.sample_block(t_imu, rows, _GYRO_COLS, _ACCEL_COLS)
         else:
             for j, t in enumerate(t_imu):
                 if imu.due(t):
-                    out += imu.sample(t, self._to_frd(f[j]), self._to_frd(gyro[j]))
+                    out += imu.sample(t, self._to_frd(rows[j, 3:6]), self._to_frd(rows[j, 0:3]))
                 else:
                     out += imu.sample(t)
-        for j, t in enumerate(times):
-            if alt.due(t):
+        # the steps at which the altimeter and the switches sample (their clocks advanced
+        # as `sample` at every step would), each sample then what has arrived by then
+        due_alt, due_sk = alt.due_indices(times), sk.due_indices(times)
+        for j in (sorted(set(due_alt).union(due_sk)) if due_alt else due_sk):
+            t = times[j]
+            if due_alt and j in due_alt:
                 r = float(sd[j, self._range])
-                out += alt.sample(t, r if r >= 0.0 else math.inf)  # -1: nothing hit
-            if sk.due(t):
-                out += sk.sample(t, self._skid_forces(sd[j]))
+                alt.take(t, r if r >= 0.0 else math.inf)  # -1: nothing hit
+                out += alt.arrived(t)
+            if j in due_sk:
+                sk.take(t, self._skid_forces(sd[j]))
+                out += sk.arrived(t)
         out += alt.arrived(times[-1])
         out += sk.arrived(times[-1])
 
     def _skid_forces(self, row: np.ndarray) -> list[float]:
         """The normal force on each weight-on-skids switch's geom (N) from one sensordata row,
         as `Scene.contact_forces(row)` gives it (0 for a geom not touching the deck)."""
-        return [float(sum(row[c] for c in cols)) if fc is not None and row[fc] > 0 else 0.0
+        r = row.tolist()
+        return [float(sum(r[c] for c in cols)) if fc is not None and r[fc] > 0 else 0.0
                 for fc, cols in self._skid_cols]
 
     # -- at a tick's start: the truth-fed sensors and the filter --------------------------

@@ -271,12 +271,18 @@ class Sensor:
         False) the truth is not used and may be left out."""
         if self.due(t):
             self._next_k = math.floor((t + _EPS_T - self.phase_s) / self.period) + 1
-            self.n_sampled += 1
-            lost = self._dropouts.lost(t)
-            m = self._measure(t, *truth)  # the error processes advance on every tick
-            if lost or m is None:
-                self.n_lost += 1
-            else:
-                value, cov = m
-                self._queue.append(Measurement(self.kind, t, t + self.latency_s, value, cov))
+            self.take(t, *truth)
         return self.arrived(t)
+
+    def take(self, t: float, *truth) -> None:
+        """Take the sample of `truth` at time t that `sample` takes when one is due, its
+        clock already advanced past t (by `due_indices`): the reading is queued until it
+        arrives (`arrived`)."""
+        self.n_sampled += 1
+        lost = self._dropouts.lost(t)
+        m = self._measure(t, *truth)  # the error processes advance on every tick
+        if lost or m is None:
+            self.n_lost += 1
+        else:
+            value, cov = m
+            self._queue.append(Measurement(self.kind, t, t + self.latency_s, value, cov))

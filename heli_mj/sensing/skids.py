@@ -46,21 +46,30 @@ class WeightOnSkids(Sensor):
         self._since = np.full(n, np.nan)  # when the raw state started to differ
 
     def _measure(self, t, normal_forces):
-        # per switch, in floats (two switches: numpy's per-call cost would dominate)
+        # per switch, in floats (two switches: numpy's per-call cost would dominate); the
+        # arrays rebuilt only when a switch's state or its pending change moved
         thr = self.config.threshold_n
         late = self.config.debounce_s - _EPS_T
         state = self.state.tolist()
         since = self._since.tolist()
-        for i, f in enumerate(np.asarray(normal_forces, dtype=float).tolist()):
+        forces = (normal_forces if type(normal_forces) is list
+                  else np.asarray(normal_forces, dtype=float).tolist())
+        moved = False
+        for i, f in enumerate(forces):
             raw = f > thr
+            s = since[i]
             if raw == state[i]:
-                since[i] = math.nan
+                if s == s:  # a pending change ends
+                    since[i] = math.nan
+                    moved = True
                 continue
-            if math.isnan(since[i]):  # the raw state starts to differ
-                since[i] = t
-            if t - since[i] >= late:  # held for the debounce time: the switch follows
+            moved = True
+            if s != s:  # the raw state starts to differ
+                since[i] = s = t
+            if t - s >= late:  # held for the debounce time: the switch follows
                 state[i] = raw
                 since[i] = math.nan
-        self.state = np.array(state, dtype=bool)
-        self._since = np.array(since)
+        if moved:
+            self.state = np.array(state, dtype=bool)
+            self._since = np.array(since)
         return np.array(state, dtype=bool), None
