@@ -830,3 +830,27 @@ def test_ekf_imu_accumulation_kernel_is_the_per_sample_floats_bit_for_bit():
             assert (st[K.S_DTH:K.S_DV + 3].tobytes()
                     == np.array(acc["th"] + acc["dv"]).tobytes())
             assert st[K.S_GYRO:K.S_GYRO + 3].tobytes() == np.array(acc["gyro_last"]).tobytes()
+
+
+def test_onboard_nowcast_position_kernel_is_the_array_form_bit_for_bit():
+    """`_kernels.nowcast_position` (the pad position `Onboard._with_nowcast` fuses from the
+    filter's deck and the predictor's nowcast) against the numpy block expressions it
+    replaced: the same bits, over random covariances (with and without the deck error's
+    state), nowcast spreads and positions."""
+    from heli_mj.estimation import _kernels
+    from heli_mj.estimation.ekf import DB, DP, NE
+    rng = np.random.default_rng(11)
+    for k in range(3000):
+        A = rng.normal(size=(NE, NE)) * rng.choice([1e-3, 0.1])
+        Pe = A @ A.T
+        if k % 4 == 0:
+            Pe[DB, :] = Pe[:, DB] = 0.0  # the deck error not a state
+        std = np.abs(rng.normal(size=(2, 6)))[:, 0:3] * rng.choice([0.0, 0.01, 0.3])
+        p_pred, p_deck = rng.normal(size=(2, 3)) * 10.0, rng.normal(size=3) * 10.0
+        v_filter = np.diag(Pe[DP, DP] + Pe[DB, DB] - Pe[DP, DB] - Pe[DB, DP])
+        v_pred = np.diag(Pe[DP, DP]) + std[0] ** 2
+        w = v_filter / (v_filter + v_pred)
+        ref = p_deck + w * (p_pred[0] - p_deck)
+        got = np.empty(3)
+        _kernels.nowcast_position(Pe, DB.start, std[0], p_pred[0], p_deck, got)
+        assert got.tobytes() == ref.tobytes()

@@ -15,7 +15,7 @@ from heli_mj._jit import HAVE_NUMBA, njit
 
 __all__ = ["HAVE_NUMBA", "IMU_STATE", "N_AUX", "add_process_noise",
            "error_transition_blocks", "imu_accumulate", "imu_step_rows", "nominal_step",
-           "nominal_step_mats"]
+           "nominal_step_mats", "nowcast_position"]
 
 N_AUX = 16  # `nominal_step`'s aux: R (9, row by row), u = dv - b_a dt (3), a = dth - b_g dt (3), fb
 # `imu_accumulate`'s state: t_prev, acc_dt, imu_dt, the accumulated delta angle (3) and delta
@@ -199,3 +199,18 @@ def imu_step_rows(sd, gc, ac, prev, have_prev, h, rows):
         rows[j, 4] = p1 - (w2 * p0 - w0 * p2)
         rows[j, 5] = p2 - (w0 * p1 - w1 * p0)
     prev[0], prev[1], prev[2] = sd[n - 1, ac], sd[n - 1, ac + 1], sd[n - 1, ac + 2]
+
+
+@njit(cache=True)
+def nowcast_position(Pe, db, std, p_pred, p_deck, out):
+    """`Onboard._with_nowcast`'s pad position into out (3): per axis i, the inverse-variance
+    mean p_deck + w (p_pred - p_deck) with the predictor's weight w = v_f / (v_f + v_p), v_f
+    = var(dp - dd_b) = P[i, i] + P[j, j] - P[i, j] - P[j, i] (j = db + i, the deck error's
+    row in the error-state covariance Pe) and v_p = P[i, i] + std_i^2."""
+    for i in range(3):
+        j = db + i
+        a = Pe[i, i]
+        vf = a + Pe[j, j] - Pe[i, j] - Pe[j, i]
+        vp = a + std[i] * std[i]
+        w = vf / (vf + vp)
+        out[i] = p_deck[i] + w * (p_pred[i] - p_deck[i])

@@ -339,8 +339,8 @@ class Ekf:
         # eq. 2.10, dv_n = R dv + g dt and q (x) Exp(dtheta)); aux: R, u, a and fb for F
         xn = np.empty(19)
         aux = self._aux
-        d0, d1, d2 = dth
-        v0, v1, v2 = dv
+        d0, d1, d2 = dth.tolist() if type(dth) is np.ndarray else dth
+        v0, v1, v2 = dv.tolist() if type(dv) is np.ndarray else dv
         if not cov:
             _kernels.nominal_step(x, float(d0), float(d1), float(d2), float(v0), float(v1),
                                   float(v2), float(dt), self._gravity, self._tau, xn, aux)

@@ -54,7 +54,7 @@ from scipy.spatial.transform import Rotation
 
 from heli_mj.errors import ConfigError
 from heli_mj.estimation import _kernels
-from heli_mj.estimation.ekf import DB, DECK_KINDS, DP, Ekf, EkfConfig, Estimate, quat_from_euler
+from heli_mj.estimation.ekf import DB, DECK_KINDS, Ekf, EkfConfig, Estimate, quat_from_euler
 from heli_mj.estimation.relative_velocity import AveragedForecast, RelativeVelocityFilter
 from heli_mj.estimation.ship_reference import ShipReference
 from heli_mj.model.dynamics import rotation
@@ -197,6 +197,7 @@ class Onboard:
         self._gyro = _cols(m, "imu_gyro")
         self._accel = _cols(m, "imu_accel")
         self._range = _cols(m, "altimeter_range").start
+        self._altimeter_body = np.asarray(cfg.altimeter.position_body, dtype=float)
         # the IMU's samples of a tick at once, unless a subclass measures its own way
         self._imu_block = type(self.imu)._measure is Imu._measure
         js = scene.sensors
@@ -351,7 +352,8 @@ class Onboard:
         ref = self.reference
         if ref.ready:  # the reference, its pad moved by the filter's estimate of its error
             deck = ref.state(t)
-            if est.deck_error is not None and est.deck_error.any():
+            # (any() of the floats: ndarray.any's per-call cost dominates a 3-vector)
+            if est.deck_error is not None and any(est.deck_error.tolist()):
                 # dataclasses.replace's state, the other fields as they are
                 deck = deck_state(deck.t, deck.position + est.deck_error, deck.euler,
                                   deck.velocity, deck.euler_rate, deck.acceleration,
@@ -377,12 +379,12 @@ class Onboard:
             h = math.nan
         else:
             h = skid_clearance_from_range(float(alt.value[0]), est.R, deck.normal_up,
-                                          self.cfg.altimeter.position_body)
+                                          self._altimeter_body)
         sk = latest.get("skids")
         obs = object.__new__(_EstimatedObservation)  # its P computed when first read
         obs.__dict__.update(
             t=t, x=x, deck=deck, deck_prediction=self.predicted, height_above_deck=h,
-            weight_on_skids=bool(sk is not None and sk.value.any()),
+            weight_on_skids=sk is not None and any(sk.value.tolist()),
             tag=latest.get("vision"), ship=self.latest_ship, sensing="realistic",
             readings=MappingProxyType(dict(latest)), _estimate=est)
         return obs
@@ -399,11 +401,11 @@ class Onboard:
         link's shared messages left out): the helicopter-relative position 2.5-2.6 cm rms
         where the filter's alone was 2.4-3.0 and the predictor's 2.3-3.1 (rows 0, 2.0, 5.5
         of Table 7.1). The attitude stays the filter's reference (0.03 deg)."""
-        Pe = est.P_error
-        v_filter = np.diag(Pe[DP, DP] + Pe[DB, DB] - Pe[DP, DB] - Pe[DB, DP])
-        v_pred = np.diag(Pe[DP, DP]) + pred.position_std[0] ** 2
-        w = v_filter / (v_filter + v_pred)  # the predictor's weight
-        position = deck.position + w * (pred.position[0] - deck.position)
+        # per axis: v_filter = var(dp - dd_b), v_pred = var(dp) + sigma^2, the predictor's
+        # weight v_filter / (v_filter + v_pred) (one compiled call)
+        position = np.empty(3)
+        _kernels.nowcast_position(est.P_error, DB.start, pred.position_std[0],
+                                  pred.position[0], deck.position, position)
         now = pred.state(0)
         return deck_state(t=deck.t, position=position, euler=deck.euler,
                           velocity=now.velocity, euler_rate=now.euler_rate,
@@ -432,7 +434,7 @@ class Onboard:
         for m in ms:
             self.latest[m.kind] = m
             if (m.kind == "skids" and self.t_weight_on_skids is None
-                    and bool(m.value.any())):
+                    and any(m.value.tolist())):
                 self.t_weight_on_skids = t
                 for li in self.listeners:
                     li.on_touchdown(t)
