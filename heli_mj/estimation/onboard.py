@@ -326,9 +326,12 @@ class Onboard:
              xt[5] - xe[5], wrap(xt[6] - xe[6]), wrap(xt[7] - xe[7]), wrap(xt[8] - xe[8])])))
         od = obs.deck
         if od is not None:  # relative to the pad: (truth - true deck) - (estimate - reference)
-            self.rel_errors.append((t, np.concatenate([
-                (x_true[POS] - deck.position) - (x[POS] - od.position),
-                (x_true[VEL] - deck.velocity) - (x[VEL] - od.velocity)])))
+            dp, dv = np.asarray(deck.position).tolist(), np.asarray(deck.velocity).tolist()
+            op, ov = np.asarray(od.position).tolist(), np.asarray(od.velocity).tolist()
+            self.rel_errors.append((t, np.array(
+                [(xt[0] - dp[0]) - (xe[0] - op[0]), (xt[1] - dp[1]) - (xe[1] - op[1]),
+                 (xt[2] - dp[2]) - (xe[2] - op[2]), (xt[3] - dv[0]) - (xe[3] - ov[0]),
+                 (xt[4] - dv[1]) - (xe[4] - ov[1]), (xt[5] - dv[2]) - (xe[5] - ov[2])])))
         if ship and ship[0].t_valid < self.t0:  # the messages before the flight: the reference's
             ship = [m for m in ship if m.t_valid >= self.t0]
         for tap in self.taps:

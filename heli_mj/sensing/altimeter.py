@@ -85,5 +85,6 @@ def skid_clearance_from_range(range_m: float, R: np.ndarray, n_up: np.ndarray,
     over the skid corners (+-X, +-Y, Z) as in `heli_mj.sim.observation.skid_clearance`. R body
     -> NED (eq. 2.10), n_up the deck's upward unit normal (NED)."""
     b = R.T @ np.asarray(n_up, dtype=float)
-    corner = -SKID_HALF_LENGTH * abs(b[0]) - SKID_HALF_TRACK * abs(b[1]) + SKID_BOTTOM * b[2]
-    return float(corner - b @ np.asarray(position_body, dtype=float) - range_m * b[2])
+    b0, b1, b2 = b.tolist()  # floats: numpy's per-element cost would dominate
+    corner = -SKID_HALF_LENGTH * abs(b0) - SKID_HALF_TRACK * abs(b1) + SKID_BOTTOM * b2
+    return float(corner - float(b @ np.asarray(position_body, dtype=float)) - range_m * b2)
