@@ -76,8 +76,7 @@ from heli_mj.sensing.altimeter import AltimeterConfig
 from heli_mj.sensing.base import GAUSS_MARKOV_ALLAN_PEAK, DeckPose, Measurement
 from heli_mj.sensing.gnss import GnssConfig, RtkConfig, ship_antenna_position, wrap_angle
 from heli_mj.sensing.imu import ImuConfig
-from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_in_camera
-from heli_mj.world.deck import deck_state
+from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_pose_and_point
 
 PX4_FILTER_PERIOD_S = 0.01  # EKF2's prediction period, the step its noise figures refer to
 _PX4 = math.sqrt(PX4_FILTER_PERIOD_S)
@@ -272,6 +271,15 @@ def nees(est: Estimate, error: np.ndarray) -> float:
     return float(error @ np.linalg.solve(est.P_error[:n, :n], error))
 
 
+class _MovedDeck:
+    """A deck pose (`DeckPose`): the reference's attitude R with its pad moved."""
+
+    __slots__ = ("position", "R")
+
+    def __init__(self, position, R):
+        self.position, self.R = position, R
+
+
 class _Step:
     """One kept filter step: the state at t and the IMU increments that led to it."""
 
@@ -328,6 +336,16 @@ class Ekf:
         self._imu[_kernels.S_T] = float(t0)
         self._imu[_kernels.S_IMU_DT] = 0.001
         self._pending: list[Measurement] = []
+        self._deck_memo: dict[float, tuple] = {}  # `_deck`'s reference poses of one fusion
+        self._vision_rm: tuple | None = None  # (reading, its rotation matrix) of one update
+        # the sensor geometry the measurement models use, as arrays once (the configs are
+        # frozen): lever arms and their skew matrices
+        self._levers = {k: np.asarray(v, dtype=float) for k, v in (
+            ("gnss", cfg.gnss.antenna_body), ("rtk", cfg.rtk.antenna_body),
+            ("altimeter", cfg.altimeter.position_body))}
+        self._lever_skews = {k: _skew(v) for k, v in self._levers.items()}
+        self._skew_e3 = _skew(_E3)
+        self._ship_antenna = np.asarray(cfg.rtk.ship_antenna_deck, dtype=float)
         # per kind: fused, rejected (gate or model), too_old (beyond the buffer), ignored
         self.stats: defaultdict[str, Counter] = defaultdict(Counter)
         self.last_nis: dict[str, float] = {}
@@ -409,11 +427,20 @@ class Ekf:
                               f"pass deck= (anything with state(t) -> .position, .R)")
         if not getattr(self.deck, "ready", True):
             return None, None  # a reference with nothing to go on yet
+        # the reference's pose and covariance at t, once per fusion (`_fuse`: the reference
+        # does not change during it; a vision reading's iterations ask again at its t)
+        hit = self._deck_memo.get(t)
+        if hit is None:
+            hit = self._deck_memo[t] = self._deck_reference(t)
+        ds, out = hit
+        if self._b_var:  # its pad moved by b (the attitude, and so R, the reference's)
+            ds = _MovedDeck(ds.position + b, ds.R)
+        return ds, out
+
+    def _deck_reference(self, t: float) -> tuple[DeckPose, np.ndarray | None]:
+        """The reference's pose at t and the covariance `_deck` describes (None when the
+        reference states none)."""
         ds = self.deck.state(t)
-        if self._b_var:
-            ds = deck_state(t=ds.t, position=ds.position + b, euler=ds.euler,
-                            velocity=ds.velocity, euler_rate=ds.euler_rate,
-                            acceleration=ds.acceleration, euler_acc=ds.euler_acc)
         cov = getattr(self.deck, "covariance", None)
         if cov is None:
             return ds, None
@@ -448,20 +475,20 @@ class Ekf:
         kind = m.kind
         Cd = Jd = None  # the deck reference's covariance and the measurement's Jacobian in it
         if kind == "gnss":
-            lever = np.asarray(cfg.gnss.antenna_body, dtype=float)
+            lever, lever_x = self._levers[kind], self._lever_skews[kind]
             wl = cross(omega, lever)
             h = np.concatenate([ps + R @ lever, v + R @ wl])
-            H[0:3, DP], H[0:3, DV], H[0:3, DTH] = _I3, shift * _I3, -R @ _skew(lever)
-            H[3:6, DV], H[3:6, DTH], H[3:6, DBG] = _I3, -R @ _skew(wl), R @ _skew(lever)
+            H[0:3, DP], H[0:3, DV], H[0:3, DTH] = _I3, shift * _I3, -R @ lever_x
+            H[3:6, DV], H[3:6, DTH], H[3:6, DBG] = _I3, -R @ _skew(wl), R @ lever_x
             y = m.value - h
         elif kind == "rtk":
-            lever = np.asarray(cfg.rtk.antenna_body, dtype=float)
+            lever = self._levers[kind]
             deck, Cd = self._deck(kind, m.t_valid, x[16:19])
             if deck is None:
                 return None
-            ship = ship_antenna_position(deck, cfg.rtk.ship_antenna_deck)
+            ship = ship_antenna_position(deck, self._ship_antenna)
             y = m.value - (ps + R @ lever - ship)
-            H[:, DP], H[:, DV], H[:, DTH] = _I3, shift * _I3, -R @ _skew(lever)
+            H[:, DP], H[:, DV], H[:, DTH] = _I3, shift * _I3, -R @ self._lever_skews[kind]
             # the ship antenna through the deck's pose
             Jd = np.hstack([-_I3, _skew(ship - deck.position)])
         elif kind == "heading":
@@ -475,29 +502,31 @@ class Ekf:
             deck, Cd = self._deck(kind, m.t_valid, x[16:19])
             if deck is None:
                 return None
-            lever = np.asarray(cfg.altimeter.position_body, dtype=float)
+            lever = self._levers[kind]
             n = deck.R[:, 2]
             d = R[:, 2]
             D = float(n @ d)
             if D < ALTIMETER_MIN_COS:  # beam nearly parallel to the deck: too nonlinear
                 return None
-            N = float(n @ (deck.position - ps - R @ lever))
+            r = deck.position - ps - R @ lever  # from the sensor to the pad
+            N = float(n @ r)
             y = m.value - N / D
             nR = n @ R
             H[0, DP] = -n / D
             H[0, DV] = -shift * n / D
-            H[0, DTH] = (nR @ _skew(lever)) / D + N * (nR @ _skew(_E3)) / D ** 2
+            H[0, DTH] = (nR @ self._lever_skews[kind]) / D + N * (nR @ self._skew_e3) / D ** 2
             # the plane through the deck's pose (n' = n + dth x n)
-            r = deck.position - ps - R @ lever
             Jd = np.concatenate([n / D, cross(n, r) / D - N * cross(n, d) / D ** 2])[None]
         elif kind == "vision":
             deck, Cd = self._deck(kind, m.t_valid, x[16:19])
             if deck is None:
                 return None
             vc = cfg.vision
-            R_ct, t_ct = tag_in_camera(ps, R, deck, vc.camera, vc.tag)
-            R_meas = Rotation.from_rotvec(m.value[3:]).as_matrix()
-            p_tag = deck.position + deck.R @ np.asarray(vc.tag.position_deck, dtype=float)
+            R_ct, t_ct, p_tag = tag_pose_and_point(ps, R, deck, vc.camera, vc.tag)
+            rm = self._vision_rm  # the reading's rotation, once per update (its iterations)
+            if rm is None or rm[0] is not m:
+                rm = self._vision_rm = (m, Rotation.from_rotvec(m.value[3:]).as_matrix())
+            R_meas = rm[1]
             y = np.concatenate([m.value[:3] - t_ct,
                                 Rotation.from_matrix(R_ct.T @ R_meas,
                                                      assume_valid=True).as_rotvec()])
@@ -522,6 +551,7 @@ class Ekf:
 
     def _update(self, s: _Step, m: Measurement) -> None:
         st = self.stats[m.kind]
+        self._vision_rm = None
         model = self._model(s.x, s, m)
         if model is None:
             st["rejected"] += 1
@@ -561,6 +591,7 @@ class Ekf:
         s.x, s.P = _inject(s.x, dx), 0.5 * (P + P.T)  # round-off would make it drift apart
 
     def _fuse(self, ready: list[Measurement]) -> None:
+        self._deck_memo = {}
         times = self._times
         by_step: dict[int, list[Measurement]] = {}
         for m in ready:

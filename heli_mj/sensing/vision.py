@@ -184,10 +184,18 @@ def tag_in_camera(position: np.ndarray, R: np.ndarray, deck: DeckPose, camera: C
                   tag: TagConfig) -> tuple[np.ndarray, np.ndarray]:
     """The tag's pose in the camera frame, (R_ct, t_ct), from the helicopter's position (NED)
     and attitude R (body -> NED, eq. 2.10) and the deck's pose."""
+    return tag_pose_and_point(position, R, deck, camera, tag)[0:2]
+
+
+def tag_pose_and_point(position: np.ndarray, R: np.ndarray, deck: DeckPose,
+                       camera: CameraConfig, tag: TagConfig
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`tag_in_camera`'s (R_ct, t_ct) and the tag centre's NED position p_tag it is made from
+    (for a caller that needs both)."""
     R_nc = R @ R_BODY_CAM
     p_cam = position + R @ np.asarray(camera.position_body, dtype=float)
     p_tag = deck.position + deck.R @ np.asarray(tag.position_deck, dtype=float)
-    return R_nc.T @ deck.R @ R_DECK_TAG, R_nc.T @ (p_tag - p_cam)
+    return R_nc.T @ deck.R @ R_DECK_TAG, R_nc.T @ (p_tag - p_cam), p_tag
 
 
 def project(K: np.ndarray, X_c: np.ndarray) -> np.ndarray:
