@@ -854,3 +854,21 @@ def test_onboard_nowcast_position_kernel_is_the_array_form_bit_for_bit():
         got = np.empty(3)
         _kernels.nowcast_position(Pe, DB.start, std[0], p_pred[0], p_deck, got)
         assert got.tobytes() == ref.tobytes()
+
+
+def test_ekf_one_by_one_inverse_is_lapacks_bit_for_bit():
+    """`ekf._inv` of a 1 x 1 innovation covariance (the altimeter's and the heading's) is
+    np.linalg.inv's result to the bit, over values across the float range and both signs;
+    zero and non-finite entries go to np.linalg.inv itself (its error or its NaN)."""
+    from heli_mj.estimation.ekf import _inv
+    rng = np.random.default_rng(12)
+    vals = np.concatenate([rng.lognormal(0.0, 12.0, 20000), -rng.lognormal(0.0, 4.0, 5000),
+                           rng.uniform(1e-6, 1e-2, 5000), [5e-324, 1.7e308, -2.2e-308]])
+    for v in vals.tolist():
+        S = np.array([[v]])
+        assert _inv(S).tobytes() == np.linalg.inv(S).tobytes()
+    with pytest.raises(np.linalg.LinAlgError):
+        _inv(np.array([[0.0]]))
+    assert np.isnan(_inv(np.array([[np.nan]]))).all()
+    S = rng.normal(size=(3, 3)) + 3.0 * np.eye(3)
+    assert _inv(S).tobytes() == np.linalg.inv(S).tobytes()

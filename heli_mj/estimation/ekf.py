@@ -96,6 +96,16 @@ def _skew(v) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def _inv(S: np.ndarray) -> np.ndarray:
+    """np.linalg.inv(S); a 1 x 1 S with a finite nonzero entry s as the array 1 / s, the
+    bits LAPACK's solve of s x = 1 gives (without its per-call cost)."""
+    if S.shape == (1, 1):
+        s = float(S[0, 0])
+        if s != 0.0 and math.isfinite(s):
+            return np.array([[1.0 / s]])
+    return np.linalg.inv(S)
+
+
 def _rot(q: np.ndarray) -> np.ndarray:
     """Rotation matrix of a unit quaternion (w, x, y, z)."""
     w, x, y, z = q
@@ -559,7 +569,7 @@ class Ekf:
         y, H, Rn = model
         P = s.P
         PHt = P @ H.T
-        Sinv = np.linalg.inv(H @ PHt + Rn)
+        Sinv = _inv(H @ PHt + Rn)
         Sy = Sinv @ y
         d2 = float(y @ Sy)  # normalised innovation squared
         self.last_nis[m.kind] = d2
@@ -577,7 +587,7 @@ class Ekf:
                 break
             y_i, H, _ = model
             PHt = P @ H.T
-            K = PHt @ np.linalg.inv(H @ PHt + Rn)
+            K = PHt @ _inv(H @ PHt + Rn)
             dx, dx_prev = K @ (y_i + H @ dx), dx
             if np.max(np.abs(dx - dx_prev)) < 1e-4:  # converged (m, m/s, rad)
                 break
