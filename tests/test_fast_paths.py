@@ -872,3 +872,28 @@ def test_ekf_one_by_one_inverse_is_lapacks_bit_for_bit():
     assert np.isnan(_inv(np.array([[np.nan]]))).all()
     S = rng.normal(size=(3, 3)) + 3.0 * np.eye(3)
     assert _inv(S).tobytes() == np.linalg.inv(S).tobytes()
+
+
+def test_ekf_estimate_without_init_is_the_dataclass_instance():
+    """`Ekf.estimate` builds the instance `Estimate(...)` builds from the same values: the
+    same fields in its __dict__ (every field set, in the fields' order), frozen, its derived
+    R and P the same."""
+    import dataclasses
+
+    from heli_mj.estimation.ekf import Ekf, EkfConfig, Estimate
+    from heli_mj.sensing.base import Measurement
+    f = Ekf(EkfConfig(deck_error_std=0.01))
+    rng = np.random.default_rng(13)
+    for k in range(40):
+        u = np.concatenate([rng.normal(size=3) * 0.1, [0.0, 0.0, -9.81] + rng.normal(size=3)])
+        f.step(0.001 * (k + 1), [Measurement("imu", 0.001 * k + 0.0005, 0.0, u)])
+    a = f.estimate(0.0402)
+    kw = {fl.name: getattr(a, fl.name) for fl in dataclasses.fields(Estimate)}
+    b = Estimate(**kw)
+    assert type(a) is Estimate and list(vars(a)) == list(vars(b)) and vars(a).keys() == kw.keys()
+    assert all(vars(a)[k] is vars(b)[k] for k in kw)
+    for name in ("R", "P"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        a.t = 0.0
+    assert dataclasses.replace(a, t=2.0).t == 2.0

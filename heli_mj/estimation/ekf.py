@@ -78,6 +78,7 @@ from heli_mj.sensing.gnss import GnssConfig, RtkConfig, ship_antenna_position, w
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_pose_and_point
 
+_new = object.__new__
 PX4_FILTER_PERIOD_S = 0.01  # EKF2's prediction period, the step its noise figures refer to
 _PX4 = math.sqrt(PX4_FILTER_PERIOD_S)
 NE = 18  # error-state size
@@ -675,5 +676,12 @@ class Ekf:
         out[0:6] = x[0:6]
         out[EUL] = _euler(x[6:10])
         out[RATE] = np.array(st[K.S_GYRO:K.S_GYRO + 3]) - x[10:13]
-        return Estimate(t_est, out, x[6:10].copy(), x[10:13].copy(), x[13:16].copy(), s.P,
-                        self.config.gyro_noise ** 2 / st[K.S_IMU_DT], x[16:19].copy())
+        # `Estimate(...)`'s instance (its fields in its __dict__, as the frozen dataclass's
+        # __init__ puts them) without that __init__'s per-field cost, at every tick
+        est = _new(Estimate)
+        est.__dict__.update(
+            t=t_est, x=out, quaternion=x[6:10].copy(), gyro_bias=x[10:13].copy(),
+            accel_bias=x[13:16].copy(), P_error=s.P,
+            gyro_sample_var=self.config.gyro_noise ** 2 / st[K.S_IMU_DT],
+            deck_error=x[16:19].copy())
+        return est
