@@ -108,8 +108,9 @@ def _inv(S: np.ndarray) -> np.ndarray:
 
 
 def _rot(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q
+    """Rotation matrix of a unit quaternion (w, x, y, z) (in floats: numpy's per-element
+    cost would dominate)."""
+    w, x, y, z = np.asarray(q, dtype=float).tolist()
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -128,14 +129,15 @@ def _euler(q: np.ndarray) -> tuple[float, float, float]:
 
 
 def _quat_mul_exp(q: np.ndarray, th: np.ndarray) -> np.ndarray:
-    """q (x) Exp(th), normalised (th a rotation vector in the body frame)."""
-    a = math.sqrt(th[0] * th[0] + th[1] * th[1] + th[2] * th[2])
+    """q (x) Exp(th), normalised (th a rotation vector in the body frame; in floats)."""
+    t0, t1, t2 = th.tolist()
+    a = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
     if a < 1e-12:
-        dw, dx, dy, dz = 1.0, 0.5 * th[0], 0.5 * th[1], 0.5 * th[2]
+        dw, dx, dy, dz = 1.0, 0.5 * t0, 0.5 * t1, 0.5 * t2
     else:
         s = math.sin(0.5 * a) / a
-        dw, dx, dy, dz = math.cos(0.5 * a), s * th[0], s * th[1], s * th[2]
-    w, x, y, z = q
+        dw, dx, dy, dz = math.cos(0.5 * a), s * t0, s * t1, s * t2
+    w, x, y, z = q.tolist()
     r = np.array([w * dw - x * dx - y * dy - z * dz, w * dx + x * dw + y * dz - z * dy,
                   w * dy - x * dz + y * dw + z * dx, w * dz + x * dy - y * dx + z * dw])
     return r / math.sqrt(r @ r)
