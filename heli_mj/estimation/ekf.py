@@ -94,7 +94,9 @@ ALTIMETER_MIN_COS = 0.2
 
 
 def _skew(v) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    """[v]x, the cross-product matrix of a 3-vector (built from floats)."""
+    a, b, c = np.asarray(v, dtype=float).tolist()
+    return np.array([[0.0, -c, b], [c, 0.0, -a], [-b, a, 0.0]])
 
 
 def _inv(S: np.ndarray) -> np.ndarray:
