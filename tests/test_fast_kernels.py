@@ -399,6 +399,44 @@ def test_onboard_observe_block_is_every_sensor_at_every_step():
     assert any(m.value.any() for m in ref._arrived if m.kind == "skids")
 
 
+def test_onboard_observe_block_calls_a_sensor_subclass_sample():
+    """An altimeter whose class samples its own way (`sample` overridden) is sampled through
+    that method at every due step, not through the base's due-step fast path: the same
+    readings as the per-step form, and its `sample` called."""
+    from heli_mj.estimation.onboard import Onboard, SensingConfig
+    from heli_mj.sensing.altimeter import LaserAltimeter
+    from heli_mj.sim.loop import TickBlock
+    from heli_mj.sim.scene import SceneConfig
+
+    class Counting(LaserAltimeter):
+        calls = 0
+
+        def sample(self, t, *truth):
+            Counting.calls += 1
+            return super().sample(t, *truth)
+
+    sc = Scene(config=SceneConfig(flight_sensors=True))
+    x0 = trim.trim(P).x0
+    fast, ref = (Onboard(SensingConfig(mode="realistic"), sc, SinusoidDeck(), x0)
+                 for _ in range(2))
+    fast.altimeter = Counting(fast.cfg.altimeter, 0)
+    ref.altimeter = LaserAltimeter(ref.cfg.altimeter, 0)
+    rng = np.random.default_rng(5)
+    nsd = sc.model.nsensordata
+    for k in range(100):
+        rows = np.abs(rng.normal(size=(4, nsd))) * 3.0
+        rows[:, sc.sensors.found] = 0.0
+        blk = TickBlock(0.004 * k, 0.001, 4, rows)
+        fast.observe_block(None, blk)
+        _observe_block_per_step(ref, blk)
+    a = [m for m in fast._arrived if m.kind == "altimeter"]
+    b = [m for m in ref._arrived if m.kind == "altimeter"]
+    assert Counting.calls >= len(a) == len(b) > 10
+    for u, v in zip(a, b, strict=True):
+        assert (u.t_valid, u.t_arrival, u.value.tobytes()) == (v.t_valid, v.t_arrival,
+                                                               v.value.tobytes())
+
+
 def test_plan_reference_scalar_sample_is_the_array_form_bit_for_bit():
     """The compiled scalar `PlanReference.sample` gives the array form's rows to the bit,
     inside the grid, at its nodes and beyond both ends (end rows held)."""

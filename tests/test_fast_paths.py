@@ -897,3 +897,42 @@ def test_ekf_estimate_without_init_is_the_dataclass_instance():
     with pytest.raises(dataclasses.FrozenInstanceError):
         a.t = 0.0
     assert dataclasses.replace(a, t=2.0).t == 2.0
+
+
+def test_ekf_deck_reference_is_asked_once_per_fusion_and_afresh_outside_one():
+    """`Ekf._deck` keeps the reference's pose and covariance at a time for one fusion only
+    (a vision reading's iterations ask again at its time): outside a fusion a changed
+    reference is read afresh, and the moved pad is the reference's plus the error b, its R
+    the reference's."""
+    from heli_mj.estimation.ekf import Ekf, EkfConfig
+    from heli_mj.world.deck import deck_state
+
+    class Ref:
+        ready, correlation_s = True, 0.1
+        calls = 0
+        x = 0.0
+
+        def state(self, t):
+            Ref.calls += 1
+            z = np.zeros(3)
+            return deck_state(t, np.array([self.x, 0.0, 0.0]), np.array([0.1, -0.2, 0.3]),
+                              z, z, z, z)
+
+        def covariance(self, t):
+            return np.eye(6) * 1e-4
+
+    ref = Ref()
+    f = Ekf(EkfConfig(deck_error_std=0.01), deck=ref)
+    b = np.array([0.01, 0.02, 0.03])
+    d1, C1 = f._deck("rtk", 1.0, b)
+    ref.x = 1.0
+    d2, C2 = f._deck("rtk", 1.0, b)
+    assert d1.position.tolist() == [0.01, 0.02, 0.03]
+    assert d2.position.tolist() == [1.0 + 0.01, 0.02, 0.03] and Ref.calls == 2
+    np.testing.assert_array_equal(d2.R, ref.state(1.0).R)
+    assert C1.tobytes() == C2.tobytes()
+    f._deck_memo = {}  # as during a fusion: one read per time
+    n = Ref.calls
+    for _ in range(3):
+        f._deck("vision", 2.0, b)
+    assert Ref.calls == n + 1

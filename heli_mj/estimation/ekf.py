@@ -351,7 +351,7 @@ class Ekf:
         self._imu[_kernels.S_T] = float(t0)
         self._imu[_kernels.S_IMU_DT] = 0.001
         self._pending: list[Measurement] = []
-        self._deck_memo: dict[float, tuple] = {}  # `_deck`'s reference poses of one fusion
+        self._deck_memo: dict[float, tuple] | None = None  # `_deck`'s, during a fusion
         self._vision_rm: tuple | None = None  # (reading, its rotation matrix) of one update
         # the sensor geometry the measurement models use, as arrays once (the configs are
         # frozen): lever arms and their skew matrices
@@ -443,10 +443,14 @@ class Ekf:
         if not getattr(self.deck, "ready", True):
             return None, None  # a reference with nothing to go on yet
         # the reference's pose and covariance at t, once per fusion (`_fuse`: the reference
-        # does not change during it; a vision reading's iterations ask again at its t)
-        hit = self._deck_memo.get(t)
+        # does not change during it; a vision reading's iterations ask again at its t), and
+        # afresh outside one
+        memo = self._deck_memo
+        hit = None if memo is None else memo.get(t)
         if hit is None:
-            hit = self._deck_memo[t] = self._deck_reference(t)
+            hit = self._deck_reference(t)
+            if memo is not None:
+                memo[t] = hit
         ds, out = hit
         if self._b_var:  # its pad moved by b (the attitude, and so R, the reference's)
             ds = _MovedDeck(ds.position + b, ds.R)
@@ -606,7 +610,15 @@ class Ekf:
         s.x, s.P = _inject(s.x, dx), 0.5 * (P + P.T)  # round-off would make it drift apart
 
     def _fuse(self, ready: list[Measurement]) -> None:
+        # the deck reference's poses asked for during this fusion, kept for it only (the
+        # reference may change between fusions)
         self._deck_memo = {}
+        try:
+            self._fuse_steps(ready)
+        finally:
+            self._deck_memo = None
+
+    def _fuse_steps(self, ready: list[Measurement]) -> None:
         times = self._times
         by_step: dict[int, list[Measurement]] = {}
         for m in ready:

@@ -61,7 +61,7 @@ from heli_mj.model.dynamics import rotation
 from heli_mj.model.state import EUL, POS, RATE, VEL
 from heli_mj.sensing import gnss as G
 from heli_mj.sensing.altimeter import AltimeterConfig, LaserAltimeter, skid_clearance_from_range
-from heli_mj.sensing.base import Measurement
+from heli_mj.sensing.base import Measurement, Sensor
 from heli_mj.sensing.imu import Imu, ImuConfig
 from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig
 from heli_mj.sensing.skids import SkidsConfig, WeightOnSkids
@@ -269,16 +269,25 @@ class Onboard:
                     out += imu.sample(t)
         # the steps at which the altimeter and the switches sample (their clocks advanced
         # as `sample` at every step would), each sample then what has arrived by then
-        due_alt, due_sk = alt.due_indices(times), sk.due_indices(times)
-        for j in (sorted(set(due_alt).union(due_sk)) if due_alt else due_sk):
-            t = times[j]
-            if due_alt and j in due_alt:
-                r = float(sd[j, self._range])
-                alt.take(t, r if r >= 0.0 else math.inf)  # -1: nothing hit
-                out += alt.arrived(t)
-            if j in due_sk:
-                sk.take(t, self._skid_forces(sd[j]))
-                out += sk.arrived(t)
+        # (at their due steps only, unless one samples its own way)
+        if type(alt).sample is Sensor.sample and type(sk).sample is Sensor.sample:
+            due_alt, due_sk = alt.due_indices(times), sk.due_indices(times)
+            for j in (sorted(set(due_alt).union(due_sk)) if due_alt else due_sk):
+                t = times[j]
+                if due_alt and j in due_alt:
+                    r = float(sd[j, self._range])
+                    alt.take(t, r if r >= 0.0 else math.inf)  # -1: nothing hit
+                    out += alt.arrived(t)
+                if j in due_sk:
+                    sk.take(t, self._skid_forces(sd[j]))
+                    out += sk.arrived(t)
+        else:
+            for j, t in enumerate(times):
+                if alt.due(t):
+                    r = float(sd[j, self._range])
+                    out += alt.sample(t, r if r >= 0.0 else math.inf)
+                if sk.due(t):
+                    out += sk.sample(t, self._skid_forces(sd[j]))
         out += alt.arrived(times[-1])
         out += sk.arrived(times[-1])
 
