@@ -294,8 +294,7 @@ class Onboard:
     def _skid_forces(self, row: np.ndarray) -> list[float]:
         """The normal force on each weight-on-skids switch's geom (N) from one sensordata row,
         as `Scene.contact_forces(row)` gives it (0 for a geom not touching the deck)."""
-        r = row.tolist()
-        return [float(sum(r[c] for c in cols)) if fc is not None and r[fc] > 0 else 0.0
+        return [float(sum(row[c] for c in cols)) if fc is not None and row[fc] > 0 else 0.0
                 for fc, cols in self._skid_cols]
 
     # -- at a tick's start: the truth-fed sensors and the filter --------------------------
