@@ -179,7 +179,10 @@ class ARPredictor(BinnedPredictor):
         n_steps = int(math.ceil(max(t_max - t_state, 0.0) / dt)) + 2
         base = cache.get(n_steps)
         if base is None:
-            base = cache[n_steps] = self._forecast_base(x0, P0, t_state, n_steps)
+            tape = cache.get("tape")
+            if tape is None:
+                tape = cache["tape"] = _ForecastTape(self.a, self.s2, x0, P0, n_steps)
+            base = cache[n_steps] = self._forecast_base(x0, P0, t_state, n_steps, tape)
         grid, vals, slopes, steps, sd_pose, sd_rate = base
         # the spline and the sigmas at the horizons np.clip((t - t_state) / dt, 0, n_steps)
         pose, rate, acc, pose_std, rate_std = _prediction_rows(
@@ -195,10 +198,26 @@ class ARPredictor(BinnedPredictor):
             cache[one] = out
         return out
 
-    def _forecast_base(self, x0: np.ndarray, P0: np.ndarray, t_state: float, n_steps: int):
+    def _forecast_base(self, x0: np.ndarray, P0: np.ndarray, t_state: float, n_steps: int,
+                       tape: _ForecastTape | None = None):
         """The forecast `n_steps` grid steps on from the nowcast (x0, P0 at t_state): the
         spline's knots (the filtered past and the forecasts), their slopes, and the standard
-        deviations of the pose and of the rate against the horizon in steps."""
+        deviations of the pose and of the rate against the horizon in steps. `tape`: the
+        forecasts from (x0, P0) computed so far (a new one if None), extended as needed."""
+        assert self.mu is not None
+        if tape is None:
+            tape = _ForecastTape(self.a, self.s2, x0, P0, n_steps)
+        tape.run(n_steps)
+        n_hist = min(self.a.shape[1], 12)
+        # values and derivatives: a local spline through the filtered past and the forecasts;
+        # standard deviations, interpolated linearly in the horizon (by `predict`)
+        return _forecast_knots(x0, P0, self.mu, tape.mean, tape.var, tape.dvar, n_steps,
+                               n_hist, float(t_state), float(self.config.dt_s))
+
+    def _forecast_base_reference(self, x0: np.ndarray, P0: np.ndarray, t_state: float,
+                                 n_steps: int):
+        """What `_forecast_base` computes, as first written: `_propagate` step by step, the
+        knots and sigmas in numpy."""
         assert self.mu is not None
         dt = self.config.dt_s
         p = self.a.shape[1]
@@ -211,13 +230,10 @@ class ARPredictor(BinnedPredictor):
             mean[i] = x[:, 0]
             var[i] = P[:, 0, 0]
             dvar[i] = P[:, 0, 0] + P[:, 1, 1] - 2.0 * P[:, 0, 1] if p > 1 else P[:, 0, 0]
-
-        # values and derivatives: a local spline through the filtered past and the forecasts
         n_hist = min(p, 12)
         t_hist = t_state - dt * np.arange(n_hist)[::-1]
         grid = np.concatenate([t_hist, t_state + dt * np.arange(1, n_steps + 1)])
         vals = np.vstack([x0[:, :n_hist][:, ::-1].T, mean]) + self.mu
-        # standard deviations, interpolated linearly in the horizon (by `predict`)
         steps = np.arange(0, n_steps + 1, dtype=float)
         v0 = P0[:, 0, 0]
         d0 = (P0[:, 0, 0] + P0[:, 1, 1] - 2.0 * P0[:, 0, 1]) if p > 1 else v0
@@ -269,12 +285,8 @@ class ARPredictor(BinnedPredictor):
     def _kf_update(self, x, P, z, r):
         """Measurement z = mu + x_0 + noise(r), all DOFs."""
         assert self.mu is not None
-        nu = z - self.mu - x[:, 0]
-        S = P[:, 0, 0] + r
-        Kg = P[:, :, 0] / S[:, None]
-        x = x + Kg * nu[:, None]
-        P = P - Kg[:, :, None] * P[:, None, 0, :]
-        return x, 0.5 * (P + P.transpose(0, 2, 1))
+        return _kf_update(x, P, np.asarray(z, dtype=float), np.asarray(r, dtype=float),
+                          self.mu)
 
     def _filter_bin(self, i: int) -> None:
         assert self._x is not None and self._P is not None
@@ -378,6 +390,167 @@ def _slopes(v: np.ndarray, dt: float) -> np.ndarray:
     if n >= 5:
         d[2:-2] = (v[:-4] - 8.0 * v[1:-3] + 8.0 * v[3:-1] - v[4:]) / (12.0 * dt)
     return d
+
+
+class _ForecastTape:
+    """The forecasts from one nowcast (x0, P0), computed step by step and kept: `run(n)`
+    extends them to n steps (the first n rows of `mean`, `var`, `dvar`: x_0, P_00 and the
+    variance of (z_{k+1} - z_k) after each step), so a tick that asks for a longer horizon
+    than the last one propagates only the steps it adds. The state after h steps is a
+    window of two buffers: the companion form's step shifts the state and its covariance by
+    one (x <- (a'x, x_0..x_{p-2}), P <- [[a'Pa + s^2, (Pa)'_{:-1}], [(Pa)_{:-1},
+    P_{:-1,:-1}]]), so the window moves one row and column up and left and only the new row
+    and column are written, with `ARPredictor._propagate`'s einsums on the window, the same
+    values as its step on the copied arrays."""
+
+    def __init__(self, a: np.ndarray, s2: np.ndarray, x0: np.ndarray, P0: np.ndarray,
+                 capacity: int):
+        self.a, self.s2 = a, s2
+        self.p = a.shape[1]
+        self.h = 0  # steps done
+        self._start(x0, P0, max(int(capacity), 1))
+        self.mean = np.empty((self.cap, 6))
+        self.var = np.empty((self.cap, 6))
+        self.dvar = np.empty((self.cap, 6))
+
+    def _start(self, x: np.ndarray, P: np.ndarray, cap: int) -> None:
+        """Buffers for `cap` more steps from (x, P), the state after `h` steps."""
+        p = self.p
+        self.cap = self.h + cap
+        self._X = np.empty((6, p + cap))
+        self._PB = np.empty((6, p + cap, p + cap))
+        self._X[:, cap:] = x
+        self._PB[:, cap:, cap:] = P
+        self._o = cap  # the window's offset: the state is X[:, o:o+p], PB[:, o:o+p, o:o+p]
+
+    def run(self, n: int) -> None:
+        if n <= self.h:
+            return
+        if n > self.cap:  # more steps than the buffers hold: new ones from the state now
+            o, p = self._o, self.p
+            x, P = self._X[:, o:o + p].copy(), self._PB[:, o:o + p, o:o + p].copy()
+            grow = max(n, 2 * self.cap) - self.h
+            self._start(x, P, grow)
+            for name in ("mean", "var", "dvar"):
+                old = getattr(self, name)
+                new = np.empty((self.cap, 6))
+                new[:self.h] = old[:self.h]
+                setattr(self, name, new)
+        a, s2, p = self.a, self.s2, self.p
+        X, PB = self._X, self._PB
+        o = self._o
+        for h in range(self.h, n):
+            x = X[:, o:o + p]
+            P = PB[:, o:o + p, o:o + p]
+            new = np.einsum("dp,dp->d", a, x)
+            aP = np.einsum("dp,dpq->dq", a, P)  # (6, p): the new first row, a' P
+            top = np.einsum("dq,dq->d", aP, a) + s2
+            o -= 1
+            X[:, o] = new
+            PB[:, o, o + 1:o + p] = aP[:, :-1]
+            PB[:, o + 1:o + p, o] = aP[:, :-1]
+            PB[:, o, o] = top
+            self.mean[h] = new
+            self.var[h] = top
+            if p > 1:  # P_00 + P_11 - 2 P_01 of the new state
+                self.dvar[h] = PB[:, o, o] + PB[:, o + 1, o + 1] - 2.0 * PB[:, o, o + 1]
+            else:
+                self.dvar[h] = top
+        self._o, self.h = o, n
+
+
+@njit(cache=True)
+def _slopes_compiled(v, dt):
+    """`_slopes` compiled, its operations in the same order (for the two or more points of a
+    forecast's knots)."""
+    n, nd = v.shape
+    d = np.empty_like(v)
+    for j in range(nd):
+        if n > 2:
+            d[1, j] = (v[2, j] - v[0, j]) / (2.0 * dt)
+            d[n - 2, j] = (v[n - 1, j] - v[n - 3, j]) / (2.0 * dt)
+            a, b, c = -1.5 / dt, 2.0 / dt, -0.5 / dt
+            d[0, j] = a * v[0, j] + b * v[1, j] + c * v[2, j]
+            a, b, c = 0.5 / dt, -2.0 / dt, 1.5 / dt
+            d[n - 1, j] = a * v[n - 3, j] + b * v[n - 2, j] + c * v[n - 1, j]
+        else:
+            d[0, j] = (v[1, j] - v[0, j]) / dt
+            d[n - 1, j] = (v[n - 1, j] - v[n - 2, j]) / dt
+        if n >= 5:
+            for i in range(2, n - 2):
+                d[i, j] = (v[i - 2, j] - 8.0 * v[i - 1, j] + 8.0 * v[i + 1, j]
+                           - v[i + 2, j]) / (12.0 * dt)
+    return d
+
+
+@njit(cache=True)
+def _forecast_knots(x0, P0, mu, mean, var, dvar, n_steps, n_hist, t_state, dt):
+    """The tail of `ARPredictor._forecast_base_reference` in one compiled call, its floats in
+    the same order: the knots' times (the newest n_hist filtered bins and the n_steps
+    forecasts), their values (+ mu) and slopes, the horizons in steps and the standard
+    deviations of the pose and of the rate per horizon (mean, var, dvar: the forecasts'
+    rows, `_ForecastTape`)."""
+    nd, p = x0.shape
+    ng = n_hist + n_steps
+    grid = np.empty(ng)
+    vals = np.empty((ng, nd))
+    for k in range(n_hist):
+        grid[k] = t_state - dt * float(n_hist - 1 - k)
+        for j in range(nd):
+            vals[k, j] = x0[j, n_hist - 1 - k] + mu[j]
+    for i in range(n_steps):
+        grid[n_hist + i] = t_state + dt * float(i + 1)
+        for j in range(nd):
+            vals[n_hist + i, j] = mean[i, j] + mu[j]
+    steps = np.empty(n_steps + 1)
+    sd_pose = np.empty((n_steps + 1, nd))
+    sd_rate = np.empty((n_steps + 1, nd))
+    for k in range(n_steps + 1):
+        steps[k] = float(k)
+    for j in range(nd):
+        v0 = P0[j, 0, 0]
+        d0 = (P0[j, 0, 0] + P0[j, 1, 1] - 2.0 * P0[j, 0, 1]) if p > 1 else v0
+        sd_pose[0, j] = np.sqrt(v0)
+        sd_rate[0, j] = np.sqrt(d0) / dt
+        for i in range(n_steps):
+            sd_pose[i + 1, j] = np.sqrt(var[i, j])
+            sd_rate[i + 1, j] = np.sqrt(dvar[i, j]) / dt
+    return grid, vals, _slopes_compiled(vals, dt), steps, sd_pose, sd_rate
+
+
+def _kf_update_reference(x, P, z, r, mu):
+    """What `_kf_update` computes, in numpy (its first form): the measurement z = mu + x_0 +
+    noise(r) per DOF, the covariance symmetrised."""
+    nu = z - mu - x[:, 0]
+    S = P[:, 0, 0] + r
+    Kg = P[:, :, 0] / S[:, None]
+    x = x + Kg * nu[:, None]
+    P = P - Kg[:, :, None] * P[:, None, 0, :]
+    return x, 0.5 * (P + P.transpose(0, 2, 1))
+
+
+@njit(cache=True)
+def _kf_update(x, P, z, r, mu):
+    """`_kf_update_reference` compiled, elementwise in the same order: per DOF the
+    innovation nu = (z - mu) - x_0, S = P_00 + r, the gain K = P_:0 / S, x + K nu and
+    0.5 ((P - K P_0:) + (P - K P_0:)')."""
+    nd, p = x.shape
+    xn = np.empty((nd, p))
+    Pn = np.empty((nd, p, p))
+    k = np.empty(p)
+    for d in range(nd):
+        nu = z[d] - mu[d] - x[d, 0]
+        S = P[d, 0, 0] + r[d]
+        for i in range(p):
+            k[i] = P[d, i, 0] / S
+            xn[d, i] = x[d, i] + k[i] * nu
+        for i in range(p):
+            for j in range(i, p):
+                u = P[d, i, j] - k[i] * P[d, 0, j]
+                w = P[d, j, i] - k[j] * P[d, 0, i]
+                Pn[d, i, j] = 0.5 * (u + w)
+                Pn[d, j, i] = 0.5 * (w + u)
+    return xn, Pn
 
 
 def _spline_and_std_reference(grid, vals, slopes, t, hz, steps, sd_pose, sd_rate):
