@@ -37,12 +37,15 @@ import math
 from collections import deque
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
+from heli_mj._jit import njit
 from heli_mj.errors import ConfigError
 from heli_mj.model.dynamics import psi_matrix
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckState, deck_state
 
+_inv = _umath_linalg.inv  # np.linalg.inv's gufunc, without its wrapper's checks
 DEGREE = 2  # the local polynomial: pose, rate and acceleration at t (`_fit` is written for 2)
 _NP = DEGREE + 1
 
@@ -165,43 +168,98 @@ class ShipReference:
             i0, i1 = bisect.bisect_left(tl, lo), bisect.bisect_right(tl, hi)
             if i1 - i0 < _NP:  # far from every message: the newest ones
                 i0, i1 = len(tl) - _NP, len(tl)
-            tau = times[i0:i1] - t
-            sel = rows[i0:i1].copy()
+            t_sel, r_sel = times[i0:i1], rows[i0:i1]
             w_rate = self._w_rates[i1 - 1]
         else:
             idx = np.flatnonzero((times >= lo) & (times <= hi))
             if len(idx) < _NP:
                 idx = np.arange(len(times))[-_NP:]
-            tau = times[idx] - t
-            sel = rows[idx]
+            t_sel, r_sel = times[idx], rows[idx]
             w_rate = self._w_rates[int(idx[-1])]
+        # the selected rows, yaw continuous about the newest, and the design matrices of the
+        # quadratic c0 + c1 tau + c2 tau^2 (1, tau, tau^2, as np.vander) and of its
+        # derivative (0, 1, 2 tau), tau = t_k - t
+        sel, Ap, Av = _fit_rows(t_sel, r_sel, t)
         pose = sel[:, 0:6]
-        ref_psi = pose[-1, 5]
-        pose[:, 5] = ref_psi + _wrap(pose[:, 5] - ref_psi)  # yaw continuous about the newest
         rate = sel[:, 6:12]
-        # w_rate: the newest message's rate weights (`add`); the design matrices of the
-        # quadratic c0 + c1 tau + c2 tau^2 (1, tau, tau^2, as np.vander) and of its derivative
-        # (0, 1, 2 tau)
-        n = len(tau)
-        Ap = np.empty((n, _NP))
-        Ap[:, 0] = 1.0
-        Ap[:, 1] = tau
-        np.multiply(tau, tau, out=Ap[:, 2])
-        Av = np.zeros((n, _NP))
-        Av[:, 1] = 1.0
-        np.multiply(2.0, tau, out=Av[:, 2])
+        # w_rate: the newest message's rate weights (`add`)
         Gp, Gv = Ap.T @ Ap, Av.T @ Av
         bp, bv = Ap.T @ pose, Av.T @ rate  # (3, 6)
-        N = self._w_pose[:, None, None] * Gp + w_rate[:, None, None] * Gv  # (6, 3, 3)
-        rhs = self._w_pose[None, :] * bp + w_rate[None, :] * bv
-        cov = np.linalg.inv(N)  # the fit's covariance per degree of freedom
+        # the weighted normal equations per degree of freedom: N (6, 3, 3), rhs (3, 6)
+        N, rhs = _normal_equations(self._w_pose, w_rate, Gp, Gv, bp, bv)
+        cov = _inv(N, signature="d->d")  # the fit's covariance per degree of freedom
         c = np.einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
-        var = cov[:, 0, 0].copy()
-        ds = deck_state(t=t, position=c[0:3, 0].copy(), euler=c[3:6, 0].copy(),
-                        velocity=c[0:3, 1].copy(), euler_rate=c[3:6, 1].copy(),
-                        acceleration=2.0 * c[0:3, 2], euler_acc=2.0 * c[3:6, 2])
+        position, euler, velocity, euler_rate, acc, euler_acc, var, ok = _fit_state(c, cov)
+        if not ok:  # N singular (NaN from the gufunc): np.linalg.inv's LinAlgError
+            np.linalg.inv(N)
+        ds = deck_state(t=t, position=position, euler=euler, velocity=velocity,
+                        euler_rate=euler_rate, acceleration=acc, euler_acc=euler_acc)
         out = (ds, var)
         if len(self._cache) > 256:
             self._cache.clear()
         self._cache[key] = out
         return out
+
+
+@njit(cache=True)
+def _fit_rows(t_sel, r_sel, t):
+    """The fit's rows (a copy of r_sel, its yaw (column 5) continuous about the newest row's:
+    psi_ref + _wrap(psi - psi_ref)) and its design matrices at tau = t_sel - t: Ap = (1, tau,
+    tau^2), Av = (0, 1, 2 tau); the floats of `ShipReference._fit`'s first form, in the same
+    order."""
+    n, m = r_sel.shape
+    sel = np.empty((n, m))
+    Ap = np.empty((n, _NP))
+    Av = np.empty((n, _NP))
+    ref_psi = r_sel[n - 1, 5]
+    two_pi = 2.0 * math.pi
+    for k in range(n):
+        for j in range(m):
+            sel[k, j] = r_sel[k, j]
+        sel[k, 5] = ref_psi + (((r_sel[k, 5] - ref_psi) + math.pi) % two_pi - math.pi)
+        tau = t_sel[k] - t
+        Ap[k, 0] = 1.0
+        Ap[k, 1] = tau
+        Ap[k, 2] = tau * tau
+        Av[k, 0] = 0.0
+        Av[k, 1] = 1.0
+        Av[k, 2] = 2.0 * tau
+    return sel, Ap, Av
+
+
+@njit(cache=True)
+def _normal_equations(w_pose, w_rate, Gp, Gv, bp, bv):
+    """N[d] = w_pose[d] Gp + w_rate[d] Gv (6, 3, 3) and rhs[:, d] = w_pose[d] bp[:, d] +
+    w_rate[d] bv[:, d] (3, 6), elementwise as numpy's broadcasts compute them."""
+    nd = w_pose.shape[0]
+    N = np.empty((nd, _NP, _NP))
+    rhs = np.empty((_NP, nd))
+    for d in range(nd):
+        for i in range(_NP):
+            for j in range(_NP):
+                N[d, i, j] = w_pose[d] * Gp[i, j] + w_rate[d] * Gv[i, j]
+            rhs[i, d] = w_pose[d] * bp[i, d] + w_rate[d] * bv[i, d]
+    return N, rhs
+
+
+@njit(cache=True)
+def _fit_state(c, cov):
+    """The fitted state from the coefficients c (6, 3): position, Euler angles, their rates
+    (c0, c1 of the first and last three degrees of freedom), their accelerations (2 c2), the
+    pose's variance cov[:, 0, 0], and whether every entry of cov is finite."""
+    out = np.empty((6, 3))
+    for j in range(3):
+        out[0, j] = c[j, 0]
+        out[1, j] = c[3 + j, 0]
+        out[2, j] = c[j, 1]
+        out[3, j] = c[3 + j, 1]
+        out[4, j] = 2.0 * c[j, 2]
+        out[5, j] = 2.0 * c[3 + j, 2]
+    var = np.empty(c.shape[0])
+    ok = True
+    for d in range(c.shape[0]):
+        var[d] = cov[d, 0, 0]
+        for i in range(cov.shape[1]):
+            for j in range(cov.shape[2]):
+                ok = ok and math.isfinite(cov[d, i, j])
+    return out[0], out[1], out[2], out[3], out[4], out[5], var, ok
