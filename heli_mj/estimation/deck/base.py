@@ -98,12 +98,18 @@ class DeckPrediction:
     def from_dofs(cls, times: np.ndarray, t_valid: float, pose: np.ndarray, rate: np.ndarray,
                   acc: np.ndarray, pose_std: np.ndarray, rate_std: np.ndarray
                   ) -> DeckPrediction:
-        """Build from (n, 6) arrays in the DOF order (x, y, z, phi, theta, psi)."""
-        return cls(times=times, t_valid=float(t_valid), position=pose[:, 0:3],
-                   euler=pose[:, 3:6], velocity=rate[:, 0:3], euler_rate=rate[:, 3:6],
-                   acceleration=acc[:, 0:3], euler_acc=acc[:, 3:6],
-                   position_std=pose_std[:, 0:3], euler_std=pose_std[:, 3:6],
-                   velocity_std=rate_std[:, 0:3], euler_rate_std=rate_std[:, 3:6])
+        """Build from (n, 6) arrays in the DOF order (x, y, z, phi, theta, psi). The same
+        instance as `cls(...)` gives (its fields in its `__dict__`, as the frozen dataclass's
+        `__init__` puts them), without that `__init__`'s per-field cost (a prediction is
+        built at every control tick)."""
+        out = object.__new__(cls)
+        out.__dict__.update(times=times, t_valid=float(t_valid), position=pose[:, 0:3],
+                            euler=pose[:, 3:6], velocity=rate[:, 0:3],
+                            euler_rate=rate[:, 3:6], acceleration=acc[:, 0:3],
+                            euler_acc=acc[:, 3:6], position_std=pose_std[:, 0:3],
+                            euler_std=pose_std[:, 3:6], velocity_std=rate_std[:, 0:3],
+                            euler_rate_std=rate_std[:, 3:6])
+        return out
 
 
 def _zero_nan(a: np.ndarray) -> np.ndarray:

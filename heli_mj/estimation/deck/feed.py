@@ -34,9 +34,10 @@ RECENT_S = 3.0  # seconds of received messages kept for the pilot's departure ch
 
 class DeckForecast:
     """A frozen prediction as a `DeckMotion`: the states at the grid `pred.times` (within 1e-9
-    s) come from the prediction made when it was taken; other times are asked of the
-    predictor then, once, and remembered. Taking a new forecast after new measurements gives a
-    new object, so a planner's per-deck cache cannot serve stale states."""
+    s) come from the prediction made when it was taken (each built when first asked for);
+    other times are asked of the predictor then, once, and remembered. Taking a new forecast
+    after new measurements gives a new object, so a planner's per-deck cache cannot serve
+    stale states."""
 
     def __init__(self, predictor: DeckPredictor, pred: DeckPrediction):
         self.predictor = predictor
@@ -46,14 +47,16 @@ class DeckForecast:
         # `relative.planned_deck_state`'s last answer (its time's bits, the state): a control
         # tick asks it for one time up to three times (deck guard, pad tracking, press)
         self._taylor: tuple[str, DeckState] | None = None
-        for i, tk in enumerate(pred.times.tolist()):
-            self._states[round(tk, 9)] = pred.state(i)
+        # the grid's times, to their index in the prediction (the last of equal keys)
+        self._grid = {round(tk, 9): i for i, tk in enumerate(pred.times.tolist())}
 
     def state(self, t: float) -> DeckState:
         key = round(float(t), 9)
         s = self._states.get(key)
         if s is None:
-            s = self.predictor.predict(np.array([float(t)])).state(0)
+            i = self._grid.get(key)
+            s = (self.prediction.state(i) if i is not None
+                 else self.predictor.predict(np.array([float(t)])).state(0))
             self._states[key] = s
         return s
 
