@@ -46,6 +46,10 @@ from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckState, deck_state
 
 _inv = _umath_linalg.inv  # np.linalg.inv's gufunc, without its wrapper's checks
+try:  # np.einsum without its wrapper (np.einsum with optimize=False calls it as it is)
+    from numpy._core._multiarray_umath import c_einsum as _einsum
+except ImportError:  # pragma: no cover - another numpy layout
+    _einsum = np.einsum
 DEGREE = 2  # the local polynomial: pose, rate and acceleration at t (`_fit` is written for 2)
 _NP = DEGREE + 1
 
@@ -188,7 +192,7 @@ class ShipReference:
         # the weighted normal equations per degree of freedom: N (6, 3, 3), rhs (3, 6)
         N, rhs = _normal_equations(self._w_pose, w_rate, Gp, Gv, bp, bv)
         cov = _inv(N, signature="d->d")  # the fit's covariance per degree of freedom
-        c = np.einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
+        c = _einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
         position, euler, velocity, euler_rate, acc, euler_acc, var, ok = _fit_state(c, cov)
         if not ok:  # N singular (NaN from the gufunc): np.linalg.inv's LinAlgError
             np.linalg.inv(N)

@@ -44,6 +44,11 @@ from heli_mj.estimation.deck.base import (
 )
 from heli_mj.sensing.ship_link import ShipLinkConfig
 
+try:  # np.einsum without its wrapper (np.einsum with optimize=False calls it as it is)
+    from numpy._core._multiarray_umath import c_einsum as _einsum
+except ImportError:  # pragma: no cover - another numpy layout
+    _einsum = np.einsum
+
 
 @dataclass(frozen=True)
 class ARConfig:
@@ -153,10 +158,9 @@ class ARPredictor(BinnedPredictor):
         acc = self._rel.get(int(k))
         if acc is None or self.mu is None:
             return x, P
-        has = acc[1] > 0
-        z = np.where(has, acc[0] / np.where(has, acc[1], 1.0), self.mu + x[:, 0])
-        r = np.where(has, 1.0 / np.where(has, acc[1], 1.0), np.inf)
-        return self._kf_update(x, P, z, r)
+        # per DOF with a weight: z = sum(w y) / sum(w), r = 1 / sum(w); else no update
+        # (r = inf, z the prediction mu + x_0)
+        return _rel_kf_update(x, P, acc, self.mu)
 
     def predict(self, times) -> DeckPrediction:
         if self.a is None or self._x is None or self._P is None:
@@ -442,9 +446,9 @@ class _ForecastTape:
         for h in range(self.h, n):
             x = X[:, o:o + p]
             P = PB[:, o:o + p, o:o + p]
-            new = np.einsum("dp,dp->d", a, x)
-            aP = np.einsum("dp,dpq->dq", a, P)  # (6, p): the new first row, a' P
-            top = np.einsum("dq,dq->d", aP, a) + s2
+            new = _einsum("dp,dp->d", a, x)
+            aP = _einsum("dp,dpq->dq", a, P)  # (6, p): the new first row, a' P
+            top = _einsum("dq,dq->d", aP, a) + s2
             o -= 1
             X[:, o] = new
             PB[:, o, o + 1:o + p] = aP[:, :-1]
@@ -516,6 +520,24 @@ def _forecast_knots(x0, P0, mu, mean, var, dvar, n_steps, n_hist, t_state, dt):
             sd_pose[i + 1, j] = np.sqrt(var[i, j])
             sd_rate[i + 1, j] = np.sqrt(dvar[i, j]) / dt
     return grid, vals, _slopes_compiled(vals, dt), steps, sd_pose, sd_rate
+
+
+@njit(cache=True)
+def _rel_kf_update(x, P, acc, mu):
+    """`_kf_update` with bin measurements from other sources, acc (2, 6): sums of w y and of
+    w per DOF; z = np.where(has, acc_0 / acc_1, mu + x_0), r = np.where(has, 1 / acc_1, inf),
+    has = acc_1 > 0, elementwise."""
+    nd = x.shape[0]
+    z = np.empty(nd)
+    r = np.empty(nd)
+    for d in range(nd):
+        if acc[1, d] > 0:
+            z[d] = acc[0, d] / acc[1, d]
+            r[d] = 1.0 / acc[1, d]
+        else:
+            z[d] = mu[d] + x[d, 0]
+            r[d] = np.inf
+    return _kf_update(x, P, z, r, mu)
 
 
 def _kf_update_reference(x, P, z, r, mu):
