@@ -444,23 +444,34 @@ class _ForecastTape:
         X, PB = self._X, self._PB
         o = self._o
         for h in range(self.h, n):
-            x = X[:, o:o + p]
-            P = PB[:, o:o + p, o:o + p]
-            new = _einsum("dp,dp->d", a, x)
-            aP = _einsum("dp,dpq->dq", a, P)  # (6, p): the new first row, a' P
-            top = _einsum("dq,dq->d", aP, a) + s2
+            new = _einsum("dp,dp->d", a, X[:, o:o + p])
+            aP = _einsum("dp,dpq->dq", a, PB[:, o:o + p, o:o + p])  # (6, p): a' P
+            aPa = _einsum("dq,dq->d", aP, a)
             o -= 1
-            X[:, o] = new
-            PB[:, o, o + 1:o + p] = aP[:, :-1]
-            PB[:, o + 1:o + p, o] = aP[:, :-1]
-            PB[:, o, o] = top
-            self.mean[h] = new
-            self.var[h] = top
-            if p > 1:  # P_00 + P_11 - 2 P_01 of the new state
-                self.dvar[h] = PB[:, o, o] + PB[:, o + 1, o + 1] - 2.0 * PB[:, o, o + 1]
-            else:
-                self.dvar[h] = top
+            _tape_step(X, PB, o, new, aP, aPa, s2, self.mean, self.var, self.dvar, h)
         self._o, self.h = o, n
+
+
+@njit(cache=True)
+def _tape_step(X, PB, o, new, aP, aPa, s2, mean, var, dvar, h):
+    """`_ForecastTape.run`'s writes of step h, in place: the new state's first element
+    X[:, o] = new, its covariance's first row and column PB[:, o, o+1:o+p] = PB[:,
+    o+1:o+p, o] = aP[:, :-1] and corner top = aPa + s2, and the step's rows: mean = new, var
+    = top, dvar = (P_00 + P_11) - 2 P_01 (top when p = 1)."""
+    nd, p = aP.shape
+    for d in range(nd):
+        top = aPa[d] + s2[d]
+        X[d, o] = new[d]
+        for j in range(p - 1):
+            PB[d, o, o + 1 + j] = aP[d, j]
+            PB[d, o + 1 + j, o] = aP[d, j]
+        PB[d, o, o] = top
+        mean[h, d] = new[d]
+        var[h, d] = top
+        if p > 1:
+            dvar[h, d] = PB[d, o, o] + PB[d, o + 1, o + 1] - 2.0 * PB[d, o, o + 1]
+        else:
+            dvar[h, d] = top
 
 
 @njit(cache=True)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from heli_mj._jit import njit
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckState, deck_state
@@ -263,12 +264,22 @@ class BinnedSeries:
         """(centre, mean time, centred DOFs, mean rates) of the open bin's messages."""
         assert self._open is not None
         tc = (self._open + 0.5) * self.dt
-        lead = tc - np.asarray(self._acc_t)[:, None]  # (m, 1)
-        dys = np.asarray(self._acc_dy)
-        dy = dys.mean(axis=0)
         # the samples' mean overshoots the centre value by x'' var/2 and the samples moved to
         # the centre with their rates undershoot it by as much: their average is second-order
         # exact (the bin mean alone would shrink a 1 rad/s sinusoid by 1 % in 0.5 s bins)
+        if len(self._acc_t) > _PW_BLOCKSIZE:  # beyond one block of numpy's pairwise sum
+            return self._summary_reference()
+        y, dy, t_mean = _bin_summary(tc, np.array(self._acc_t), np.array(self._acc_y),
+                                     np.array(self._acc_dy))
+        return tc, t_mean, y, dy
+
+    def _summary_reference(self) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """What `_summary` computes, in numpy (its first form)."""
+        assert self._open is not None
+        tc = (self._open + 0.5) * self.dt
+        lead = tc - np.asarray(self._acc_t)[:, None]  # (m, 1)
+        dys = np.asarray(self._acc_dy)
+        dy = dys.mean(axis=0)
         y = np.mean(self._acc_y, axis=0) + 0.5 * np.mean(dys * lead, axis=0) \
             + 0.5 * dy * float(np.mean(lead))
         return tc, float(np.mean(self._acc_t)), y, dy
@@ -298,3 +309,63 @@ class BinnedSeries:
         self._open = next_k
         self._acc_t, self._acc_y, self._acc_dy = [], [], []
         return 1 + gap
+
+
+_PW_BLOCKSIZE = 128  # numpy's pairwise summation's block
+
+
+@njit(cache=True)
+def _pairwise_sum(a, n):
+    """numpy's sum of the n <= `_PW_BLOCKSIZE` floats a[:n] (its `pairwise_sum` within one
+    block: in order below 8, else eight accumulators, then the rest in order)."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _bin_summary(tc, ts, ys, dys):
+    """`BinnedSeries._summary_reference`'s floats for the bin centred at tc with samples at
+    ts (m,), values ys and rates dys (m, 6): y = (mean(ys) + 0.5 mean(dys lead)) + (0.5
+    mean(dys)) mean(lead), lead = tc - ts, the mean rate and the mean time, each mean as
+    numpy's (a column's sum row by row from 0, a 1-D sum pairwise, then / m); m <=
+    `_PW_BLOCKSIZE`."""
+    m, nd = ys.shape
+    fm = float(m)
+    lead = np.empty(m)
+    for k in range(m):
+        lead[k] = tc - ts[k]
+    lead_mean = (0.0 + _pairwise_sum(lead, m)) / fm
+    t_mean = (0.0 + _pairwise_sum(ts, m)) / fm
+    y = np.empty(nd)
+    dy = np.empty(nd)
+    for j in range(nd):
+        sy = 0.0
+        sd = 0.0
+        sp = 0.0
+        for k in range(m):
+            sy = sy + ys[k, j]
+            sd = sd + dys[k, j]
+            sp = sp + dys[k, j] * lead[k]
+        dy[j] = sd / fm
+        y[j] = (sy / fm + 0.5 * (sp / fm)) + 0.5 * dy[j] * lead_mean
+    return y, dy, t_mean
