@@ -86,11 +86,12 @@ class DeckPrediction:
                                 -dth * sf + dpsi * cf * ct])
 
     def state(self, i: int) -> DeckState:
-        """The i-th prediction as a `DeckState` (what `DeckMotion.state` returns)."""
-        return deck_state(
-            t=float(self.times[i]), position=self.position[i].copy(), euler=self.euler[i].copy(),
-            velocity=self.velocity[i].copy(), euler_rate=self.euler_rate[i].copy(),
-            acceleration=_zero_nan(self.acceleration[i]), euler_acc=_zero_nan(self.euler_acc[i]))
+        """The i-th prediction as a `DeckState` (what `DeckMotion.state` returns): copies of
+        its rows, NaN accelerations as 0 (`np.nan_to_num`), in one compiled call."""
+        r = _state_rows(int(i), self.position, self.euler, self.velocity, self.euler_rate,
+                        self.acceleration, self.euler_acc)
+        return deck_state(t=float(self.times[i]), position=r[0], euler=r[1], velocity=r[2],
+                          euler_rate=r[3], acceleration=r[4], euler_acc=r[5])
 
     def states(self) -> list[DeckState]:
         return [self.state(i) for i in range(len(self))]
@@ -111,6 +112,34 @@ class DeckPrediction:
                             euler_std=pose_std[:, 3:6], velocity_std=rate_std[:, 0:3],
                             euler_rate_std=rate_std[:, 3:6])
         return out
+
+
+_F64_MAX = float(np.finfo(np.float64).max)
+
+
+@njit(cache=True)
+def _nan_to_num(v):
+    """`np.nan_to_num` of one float: NaN 0, +-inf the largest finite float of its sign."""
+    if math.isnan(v):
+        return 0.0
+    if math.isinf(v):
+        return _F64_MAX if v > 0 else -_F64_MAX
+    return v
+
+
+@njit(cache=True)
+def _state_rows(i, position, euler, velocity, euler_rate, acc, euler_acc):
+    """Row i of the six (n, 3) arrays, copied into one (6, 3) array, the last two through
+    `_nan_to_num` (`DeckPrediction.state`)."""
+    out = np.empty((6, 3))
+    for j in range(3):
+        out[0, j] = position[i, j]
+        out[1, j] = euler[i, j]
+        out[2, j] = velocity[i, j]
+        out[3, j] = euler_rate[i, j]
+        out[4, j] = _nan_to_num(acc[i, j])
+        out[5, j] = _nan_to_num(euler_acc[i, j])
+    return out
 
 
 def _zero_nan(a: np.ndarray) -> np.ndarray:

@@ -34,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from heli_mj.estimation.deck.base import _zero_nan
+from heli_mj._jit import njit
+from heli_mj.estimation.deck.base import _nan_to_num
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.geometry import skid_clearance
 from heli_mj.sensing.altimeter import skid_clearance_from_range
@@ -177,13 +178,28 @@ def planned_deck_state(deck, t: float) -> DeckState:
     if len(times) > 1 and abs(times[i - 1] - t) < abs(times[i] - t):
         i -= 1
     h = float(t) - float(times[i])
-    acc = _zero_nan(pred.acceleration[i])  # np.nan_to_num's copy
-    eacc = _zero_nan(pred.euler_acc[i])
-    ds = deck_state(
-        t=float(t), position=pred.position[i] + pred.velocity[i] * h + 0.5 * acc * h * h,
-        euler=pred.euler[i] + pred.euler_rate[i] * h + 0.5 * eacc * h * h,
-        velocity=pred.velocity[i] + acc * h, euler_rate=pred.euler_rate[i] + eacc * h,
-        acceleration=acc, euler_acc=eacc)
+    r = _taylor_rows(int(i), h, pred.position, pred.euler, pred.velocity, pred.euler_rate,
+                     pred.acceleration, pred.euler_acc)
+    ds = deck_state(t=float(t), position=r[0], euler=r[1], velocity=r[2], euler_rate=r[3],
+                    acceleration=r[4], euler_acc=r[5])
     if hasattr(deck, "_taylor"):
         deck._taylor = (key, ds)
     return ds
+
+
+@njit(cache=True)
+def _taylor_rows(i, h, position, euler, velocity, euler_rate, acc, euler_acc):
+    """`planned_deck_state`'s second-order step h from row i of a prediction's arrays, as
+    (6, 3) rows: pose p + v h + 0.5 a h h, rate v + a h, acceleration a (a through
+    `_nan_to_num`), elementwise in numpy's order."""
+    out = np.empty((6, 3))
+    for j in range(3):
+        a = _nan_to_num(acc[i, j])
+        ea = _nan_to_num(euler_acc[i, j])
+        out[0, j] = position[i, j] + velocity[i, j] * h + 0.5 * a * h * h
+        out[1, j] = euler[i, j] + euler_rate[i, j] * h + 0.5 * ea * h * h
+        out[2, j] = velocity[i, j] + a * h
+        out[3, j] = euler_rate[i, j] + ea * h
+        out[4, j] = a
+        out[5, j] = ea
+    return out
