@@ -37,7 +37,6 @@ import math
 from collections import deque
 
 import numpy as np
-from numpy.linalg import _umath_linalg
 
 from heli_mj._jit import njit
 from heli_mj.errors import ConfigError
@@ -45,7 +44,6 @@ from heli_mj.model.dynamics import psi_matrix
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckState, deck_state
 
-_inv = _umath_linalg.inv  # np.linalg.inv's gufunc, without its wrapper's checks
 try:  # np.einsum without its wrapper (np.einsum with optimize=False calls it as it is)
     from numpy._core._multiarray_umath import c_einsum as _einsum
 except ImportError:  # pragma: no cover - another numpy layout
@@ -191,11 +189,9 @@ class ShipReference:
         bp, bv = Ap.T @ pose, Av.T @ rate  # (3, 6)
         # the weighted normal equations per degree of freedom: N (6, 3, 3), rhs (3, 6)
         N, rhs = _normal_equations(self._w_pose, w_rate, Gp, Gv, bp, bv)
-        cov = _inv(N, signature="d->d")  # the fit's covariance per degree of freedom
+        cov = np.linalg.inv(N)  # the fit's covariance per degree of freedom
         c = _einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
-        position, euler, velocity, euler_rate, acc, euler_acc, var, ok = _fit_state(c, cov)
-        if not ok:  # N singular (NaN from the gufunc): np.linalg.inv's LinAlgError
-            np.linalg.inv(N)
+        position, euler, velocity, euler_rate, acc, euler_acc, var = _fit_state(c, cov)
         ds = deck_state(t=t, position=position, euler=euler, velocity=velocity,
                         euler_rate=euler_rate, acceleration=acc, euler_acc=euler_acc)
         out = (ds, var)
@@ -249,8 +245,8 @@ def _normal_equations(w_pose, w_rate, Gp, Gv, bp, bv):
 @njit(cache=True)
 def _fit_state(c, cov):
     """The fitted state from the coefficients c (6, 3): position, Euler angles, their rates
-    (c0, c1 of the first and last three degrees of freedom), their accelerations (2 c2), the
-    pose's variance cov[:, 0, 0], and whether every entry of cov is finite."""
+    (c0, c1 of the first and last three degrees of freedom), their accelerations (2 c2), and
+    the pose's variance cov[:, 0, 0]."""
     out = np.empty((6, 3))
     for j in range(3):
         out[0, j] = c[j, 0]
@@ -260,10 +256,6 @@ def _fit_state(c, cov):
         out[4, j] = 2.0 * c[j, 2]
         out[5, j] = 2.0 * c[3 + j, 2]
     var = np.empty(c.shape[0])
-    ok = True
     for d in range(c.shape[0]):
         var[d] = cov[d, 0, 0]
-        for i in range(cov.shape[1]):
-            for j in range(cov.shape[2]):
-                ok = ok and math.isfinite(cov[d, i, j])
-    return out[0], out[1], out[2], out[3], out[4], out[5], var, ok
+    return out[0], out[1], out[2], out[3], out[4], out[5], var
