@@ -78,8 +78,14 @@ class PredictedDeck:
 
     @property
     def predictor(self) -> DeckPredictor:
-        """The predictor, fed every message arrived so far (the feed's, if any)."""
-        return self._predictor if self.feed is None else self.feed.predictor
+        """The predictor, fed every message arrived so far (the feed's, if any: what
+        `DeckFeed.predictor` returns, its owed poll done here when one is owed)."""
+        feed = self.feed
+        if feed is None:
+            return self._predictor
+        if feed._t_owed is not None:
+            feed._deliver_owed()
+        return feed._predictor
 
     @property
     def ready(self) -> bool:
