@@ -98,11 +98,11 @@ class ARPredictor(BinnedPredictor):
         # measurements from other sources (`update_relative`), by bin index k: (2, 6) sums of
         # w y and of w (w = 1 / variance), fused in the filter with the bin's link messages
         self._rel: dict[int, np.ndarray] = {}
-        # what `predict` builds from the filter alone (the nowcast, the forecast grid, the
-        # spline's knots), kept until the next measurement: a loop asks for the deck at every
-        # control tick (250 Hz), the link brings a message 25 times a second; and the
-        # predictions at one time, by its bytes (the filter's nowcast and the pilot's deck guard
-        # ask for the same tick's deck)
+        # what `predict` builds from the filter alone (the nowcast, its forecasts step by step
+        # (`_ForecastTape`), the forecast grid, the spline's knots), kept until the next
+        # measurement: a loop asks for the deck at every control tick (250 Hz), the link
+        # brings a message 25 times a second; and the predictions at one time, by its bytes
+        # (the filter's nowcast and the pilot's deck guard ask for the same tick's deck)
         self._version = 0
         self._cache: dict = {}
         # the nowcast before the relative readings' update (`_nowcast`), kept until the next

@@ -144,7 +144,8 @@ def _state_rows(i, position, euler, velocity, euler_rate, acc, euler_acc):
 
 def _zero_nan(a: np.ndarray) -> np.ndarray:
     """A copy of a with NaN as 0 (`np.nan_to_num`, whose per-call cost dominates a 3-vector,
-    only when a has something to convert; the test in floats, for the same reason)."""
+    only when a has something to convert; the test in floats, for the same reason): the
+    numpy form of `_nan_to_num` on a row."""
     return a.copy() if all(map(math.isfinite, a.tolist())) else np.nan_to_num(a)
 
 
