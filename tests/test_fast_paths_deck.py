@@ -229,3 +229,19 @@ def test_ship_reference_singular_fit_still_raises_numpys_error():
                                 omega=z))
     with pytest.raises(np.linalg.LinAlgError):
         ref.state(1.0)
+
+
+def test_prediction_states_of_other_dtypes_keep_them():
+    """Arrays that are not float64 (a caller's own predictor) go the numpy way: their rows'
+    dtype kept, as `.copy()` and `np.nan_to_num` keep it."""
+    from heli_mj.estimation.deck.relative import planned_deck_state
+
+    ints = np.arange(12).reshape(2, 6)
+    pred = DeckPrediction.from_dofs(np.array([0.0, 1.0]), 0.0, ints, ints, ints, ints, ints)
+    s = pred.state(1)
+    assert s.position.dtype == ints.dtype and s.acceleration.dtype == ints.dtype
+    np.testing.assert_array_equal(s.euler_acc, [9, 10, 11])
+    fc = type("Frozen", (), {"prediction": pred, "_taylor": None})()
+    s = planned_deck_state(fc, 1.0)
+    assert s.acceleration.dtype == ints.dtype
+    np.testing.assert_array_equal(s.position, [6.0, 7.0, 8.0])

@@ -87,7 +87,16 @@ class DeckPrediction:
 
     def state(self, i: int) -> DeckState:
         """The i-th prediction as a `DeckState` (what `DeckMotion.state` returns): copies of
-        its rows, NaN accelerations as 0 (`np.nan_to_num`), in one compiled call."""
+        its rows, NaN accelerations as 0 (`np.nan_to_num`), in one compiled call for float64
+        arrays (the numpy form for others, which keeps their dtype)."""
+        if not _all_f64(self.position, self.euler, self.velocity, self.euler_rate,
+                        self.acceleration, self.euler_acc):
+            return deck_state(
+                t=float(self.times[i]), position=self.position[i].copy(),
+                euler=self.euler[i].copy(), velocity=self.velocity[i].copy(),
+                euler_rate=self.euler_rate[i].copy(),
+                acceleration=_zero_nan(self.acceleration[i]),
+                euler_acc=_zero_nan(self.euler_acc[i]))
         r = _state_rows(int(i), self.position, self.euler, self.velocity, self.euler_rate,
                         self.acceleration, self.euler_acc)
         return deck_state(t=float(self.times[i]), position=r[0], euler=r[1], velocity=r[2],
@@ -115,6 +124,11 @@ class DeckPrediction:
 
 
 _F64_MAX = float(np.finfo(np.float64).max)
+
+
+def _all_f64(*arrays: np.ndarray) -> bool:
+    """Every array is a float64 numpy array (what the compiled row copies are for)."""
+    return all(type(a) is np.ndarray and a.dtype == _F64 for a in arrays)
 
 
 @njit(cache=True)

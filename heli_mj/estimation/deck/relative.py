@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from heli_mj._jit import njit
-from heli_mj.estimation.deck.base import _nan_to_num
+from heli_mj.estimation.deck.base import _all_f64, _nan_to_num, _zero_nan
 from heli_mj.model.dynamics import rotation
 from heli_mj.model.geometry import skid_clearance
 from heli_mj.sensing.altimeter import skid_clearance_from_range
@@ -178,10 +178,20 @@ def planned_deck_state(deck, t: float) -> DeckState:
     if len(times) > 1 and abs(times[i - 1] - t) < abs(times[i] - t):
         i -= 1
     h = float(t) - float(times[i])
-    r = _taylor_rows(int(i), h, pred.position, pred.euler, pred.velocity, pred.euler_rate,
-                     pred.acceleration, pred.euler_acc)
-    ds = deck_state(t=float(t), position=r[0], euler=r[1], velocity=r[2], euler_rate=r[3],
-                    acceleration=r[4], euler_acc=r[5])
+    arrays = (pred.position, pred.euler, pred.velocity, pred.euler_rate, pred.acceleration,
+              pred.euler_acc)
+    if _all_f64(*arrays):  # one compiled call
+        r = _taylor_rows(int(i), h, *arrays)
+        ds = deck_state(t=float(t), position=r[0], euler=r[1], velocity=r[2],
+                        euler_rate=r[3], acceleration=r[4], euler_acc=r[5])
+    else:  # the numpy form (other dtypes kept as numpy keeps them)
+        acc = _zero_nan(pred.acceleration[i])  # np.nan_to_num's copy
+        eacc = _zero_nan(pred.euler_acc[i])
+        ds = deck_state(
+            t=float(t), position=pred.position[i] + pred.velocity[i] * h + 0.5 * acc * h * h,
+            euler=pred.euler[i] + pred.euler_rate[i] * h + 0.5 * eacc * h * h,
+            velocity=pred.velocity[i] + acc * h, euler_rate=pred.euler_rate[i] + eacc * h,
+            acceleration=acc, euler_acc=eacc)
     if hasattr(deck, "_taylor"):
         deck._taylor = (key, ds)
     return ds
