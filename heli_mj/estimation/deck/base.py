@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from heli_mj._jit import njit
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
 from heli_mj.world.deck import DeckState, deck_state
@@ -85,11 +86,21 @@ class DeckPrediction:
                                 -dth * sf + dpsi * cf * ct])
 
     def state(self, i: int) -> DeckState:
-        """The i-th prediction as a `DeckState` (what `DeckMotion.state` returns)."""
-        return deck_state(
-            t=float(self.times[i]), position=self.position[i].copy(), euler=self.euler[i].copy(),
-            velocity=self.velocity[i].copy(), euler_rate=self.euler_rate[i].copy(),
-            acceleration=_zero_nan(self.acceleration[i]), euler_acc=_zero_nan(self.euler_acc[i]))
+        """The i-th prediction as a `DeckState` (what `DeckMotion.state` returns): copies of
+        its rows, NaN accelerations as 0 (`np.nan_to_num`), in one compiled call for float64
+        arrays (the numpy form for others, which keeps their dtype)."""
+        if not _all_f64(self.position, self.euler, self.velocity, self.euler_rate,
+                        self.acceleration, self.euler_acc):
+            return deck_state(
+                t=float(self.times[i]), position=self.position[i].copy(),
+                euler=self.euler[i].copy(), velocity=self.velocity[i].copy(),
+                euler_rate=self.euler_rate[i].copy(),
+                acceleration=_zero_nan(self.acceleration[i]),
+                euler_acc=_zero_nan(self.euler_acc[i]))
+        r = _state_rows(int(i), self.position, self.euler, self.velocity, self.euler_rate,
+                        self.acceleration, self.euler_acc)
+        return deck_state(t=float(self.times[i]), position=r[0], euler=r[1], velocity=r[2],
+                          euler_rate=r[3], acceleration=r[4], euler_acc=r[5])
 
     def states(self) -> list[DeckState]:
         return [self.state(i) for i in range(len(self))]
@@ -98,17 +109,57 @@ class DeckPrediction:
     def from_dofs(cls, times: np.ndarray, t_valid: float, pose: np.ndarray, rate: np.ndarray,
                   acc: np.ndarray, pose_std: np.ndarray, rate_std: np.ndarray
                   ) -> DeckPrediction:
-        """Build from (n, 6) arrays in the DOF order (x, y, z, phi, theta, psi)."""
-        return cls(times=times, t_valid=float(t_valid), position=pose[:, 0:3],
-                   euler=pose[:, 3:6], velocity=rate[:, 0:3], euler_rate=rate[:, 3:6],
-                   acceleration=acc[:, 0:3], euler_acc=acc[:, 3:6],
-                   position_std=pose_std[:, 0:3], euler_std=pose_std[:, 3:6],
-                   velocity_std=rate_std[:, 0:3], euler_rate_std=rate_std[:, 3:6])
+        """Build from (n, 6) arrays in the DOF order (x, y, z, phi, theta, psi). The same
+        instance as `cls(...)` gives (its fields in its `__dict__`, as the frozen dataclass's
+        `__init__` puts them), without that `__init__`'s per-field cost (a prediction is
+        built at every control tick)."""
+        out = object.__new__(cls)
+        out.__dict__.update(times=times, t_valid=float(t_valid), position=pose[:, 0:3],
+                            euler=pose[:, 3:6], velocity=rate[:, 0:3],
+                            euler_rate=rate[:, 3:6], acceleration=acc[:, 0:3],
+                            euler_acc=acc[:, 3:6], position_std=pose_std[:, 0:3],
+                            euler_std=pose_std[:, 3:6], velocity_std=rate_std[:, 0:3],
+                            euler_rate_std=rate_std[:, 3:6])
+        return out
+
+
+_F64_MAX = float(np.finfo(np.float64).max)
+
+
+def _all_f64(*arrays: np.ndarray) -> bool:
+    """Every array is a float64 numpy array (what the compiled row copies are for)."""
+    return all(type(a) is np.ndarray and a.dtype == _F64 for a in arrays)
+
+
+@njit(cache=True)
+def _nan_to_num(v):
+    """`np.nan_to_num` of one float: NaN 0, +-inf the largest finite float of its sign."""
+    if math.isnan(v):
+        return 0.0
+    if math.isinf(v):
+        return _F64_MAX if v > 0 else -_F64_MAX
+    return v
+
+
+@njit(cache=True)
+def _state_rows(i, position, euler, velocity, euler_rate, acc, euler_acc):
+    """Row i of the six (n, 3) arrays, copied into one (6, 3) array, the last two through
+    `_nan_to_num` (`DeckPrediction.state`)."""
+    out = np.empty((6, 3))
+    for j in range(3):
+        out[0, j] = position[i, j]
+        out[1, j] = euler[i, j]
+        out[2, j] = velocity[i, j]
+        out[3, j] = euler_rate[i, j]
+        out[4, j] = _nan_to_num(acc[i, j])
+        out[5, j] = _nan_to_num(euler_acc[i, j])
+    return out
 
 
 def _zero_nan(a: np.ndarray) -> np.ndarray:
     """A copy of a with NaN as 0 (`np.nan_to_num`, whose per-call cost dominates a 3-vector,
-    only when a has something to convert; the test in floats, for the same reason)."""
+    only when a has something to convert; the test in floats, for the same reason): the
+    numpy form of `_nan_to_num` on a row."""
     return a.copy() if all(map(math.isfinite, a.tolist())) else np.nan_to_num(a)
 
 
@@ -257,12 +308,22 @@ class BinnedSeries:
         """(centre, mean time, centred DOFs, mean rates) of the open bin's messages."""
         assert self._open is not None
         tc = (self._open + 0.5) * self.dt
-        lead = tc - np.asarray(self._acc_t)[:, None]  # (m, 1)
-        dys = np.asarray(self._acc_dy)
-        dy = dys.mean(axis=0)
         # the samples' mean overshoots the centre value by x'' var/2 and the samples moved to
         # the centre with their rates undershoot it by as much: their average is second-order
         # exact (the bin mean alone would shrink a 1 rad/s sinusoid by 1 % in 0.5 s bins)
+        if len(self._acc_t) > _PW_BLOCKSIZE:  # beyond one block of numpy's pairwise sum
+            return self._summary_reference()
+        y, dy, t_mean = _bin_summary(tc, np.array(self._acc_t), np.array(self._acc_y),
+                                     np.array(self._acc_dy))
+        return tc, t_mean, y, dy
+
+    def _summary_reference(self) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """What `_summary` computes, in numpy (its first form)."""
+        assert self._open is not None
+        tc = (self._open + 0.5) * self.dt
+        lead = tc - np.asarray(self._acc_t)[:, None]  # (m, 1)
+        dys = np.asarray(self._acc_dy)
+        dy = dys.mean(axis=0)
         y = np.mean(self._acc_y, axis=0) + 0.5 * np.mean(dys * lead, axis=0) \
             + 0.5 * dy * float(np.mean(lead))
         return tc, float(np.mean(self._acc_t)), y, dy
@@ -292,3 +353,63 @@ class BinnedSeries:
         self._open = next_k
         self._acc_t, self._acc_y, self._acc_dy = [], [], []
         return 1 + gap
+
+
+_PW_BLOCKSIZE = 128  # numpy's pairwise summation's block
+
+
+@njit(cache=True)
+def _pairwise_sum(a, n):
+    """numpy's sum of the n <= `_PW_BLOCKSIZE` floats a[:n] (its `pairwise_sum` within one
+    block: in order below 8, else eight accumulators, then the rest in order)."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _bin_summary(tc, ts, ys, dys):
+    """`BinnedSeries._summary_reference`'s floats for the bin centred at tc with samples at
+    ts (m,), values ys and rates dys (m, 6): y = (mean(ys) + 0.5 mean(dys lead)) + (0.5
+    mean(dys)) mean(lead), lead = tc - ts, the mean rate and the mean time, each mean as
+    numpy's (a column's sum row by row from 0, a 1-D sum pairwise, then / m); m <=
+    `_PW_BLOCKSIZE`."""
+    m, nd = ys.shape
+    fm = float(m)
+    lead = np.empty(m)
+    for k in range(m):
+        lead[k] = tc - ts[k]
+    lead_mean = (0.0 + _pairwise_sum(lead, m)) / fm
+    t_mean = (0.0 + _pairwise_sum(ts, m)) / fm
+    y = np.empty(nd)
+    dy = np.empty(nd)
+    for j in range(nd):
+        sy = 0.0
+        sd = 0.0
+        sp = 0.0
+        for k in range(m):
+            sy = sy + ys[k, j]
+            sd = sd + dys[k, j]
+            sp = sp + dys[k, j] * lead[k]
+        dy[j] = sd / fm
+        y[j] = (sy / fm + 0.5 * (sp / fm)) + 0.5 * dy[j] * lead_mean
+    return y, dy, t_mean
