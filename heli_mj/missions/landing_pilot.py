@@ -225,8 +225,7 @@ class LandingPilot(BasePilot):
             return t_lo
         if cfg.prediction_s - H >= cfg.window_s - 1e-9:
             ts = np.arange(t_lo, t_lo + cfg.window_s, 0.01)
-            deck = self.deck.forecast(ts)
-            score = [self._quiet_score(tk, deck)[1] for tk in ts]
+            score = quiet_scores(ts, self.deck.forecast(ts))
             return float(ts[int(np.argmin(score))])
         if t - self.t_touchdown_plan >= cfg.max_wait_s:
             return t_lo
@@ -933,6 +932,37 @@ def settle_collective(cfg: LandingConfig, T_touchdown: float, since: float) -> f
     if cfg.hold_down:
         T_M -= f * cfg.hold_down
     return T_M
+
+
+def quiet_scores(ts: np.ndarray, deck: DeckMotion) -> np.ndarray:
+    """`LandingPilot._quiet_score(tk, deck)[1]` at every time of `ts` (the quiescent timing's
+    window): tilt of the deck normal from the vertical plus 0.05 |omega| (rad), with the
+    per-sample form's floating-point operations in the same order on arrays. The deck's
+    states are asked one by one (any `DeckMotion`); the trigonometry, N_pf's z (sec. 6.2.2),
+    Psi^-1 Theta_dot (eq. 2.18) and R (eq. 2.10) are elementwise (numpy's float64 cos, sin
+    and arccos give an array the bits they give each element), R omega_b is a stacked
+    matmul (the per-sample matrix-vector product, per matrix) and |omega| the square root of
+    each row's `dot` (what `np.linalg.norm` computes). A test pins both forms."""
+    states = [deck.state(float(tk)) for tk in ts]
+    E = np.array([s.euler for s in states], dtype=float).reshape(-1, 3)
+    D = np.array([s.euler_rate for s in states], dtype=float).reshape(-1, 3)
+    phi, theta, psi = E[:, 0], E[:, 1], E[:, 2]
+    cf, sf, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    # DeckState.normal_up's z, then _quiet_score's clipped arccos of its negative
+    tilt = np.arccos(np.clip(-(-ct * cf), -1.0, 1.0))
+    # DeckState.omega_body (`body_rates`), then omega_world = R omega_body
+    dphi, dth, dpsi = D[:, 0], D[:, 1], D[:, 2]
+    omega_b = np.stack([dphi - dpsi * st, dth * cf + dpsi * sf * ct,
+                        -dth * sf + dpsi * cf * ct], axis=1)
+    R = np.ascontiguousarray(np.array([
+        [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+        [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+        [-st, ct * sf, ct * cf],
+    ]).transpose(2, 0, 1))
+    w = np.matmul(R, omega_b[:, :, None])[:, :, 0]
+    norm = np.array([math.sqrt(r.dot(r)) for r in w])
+    return tilt + 0.05 * norm
 
 
 def deck_mean(deck: DeckMotion) -> np.ndarray:
