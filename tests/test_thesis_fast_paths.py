@@ -39,3 +39,66 @@ def test_quiescent_timing_picks_the_per_sample_argmin(thesis_pilot):
     deck = thesis_pilot.deck.forecast(ts)
     ref = float(ts[int(np.argmin([thesis_pilot._quiet_score(tk, deck)[1] for tk in ts]))])
     assert thesis_pilot.choose_touchdown_time(t) == ref
+
+
+def test_table_row_is_the_plan_reference_sample_bit_for_bit():
+    from heli_mj.control._kernels import table_row
+    from heli_mj.planning.reference import PlanReference
+    rng = np.random.default_rng(5)
+    t = 3.0 + 0.001 * np.arange(400)
+    cols = [rng.normal(size=(400, 3)) for _ in range(5)]
+    ref = PlanReference(t, *cols)
+    tab, t0, dt = ref.grid
+    row = np.empty(15)
+    for tk in (-1.0, 3.0, 3.0001, 3.2345, 3.399, 3.5, 9.0, *rng.uniform(2.9, 3.5, 50)):
+        table_row(tab, t0, dt, float(tk), row)
+        np.testing.assert_array_equal(row, ref.sample(float(tk)))
+
+
+def test_cascade_on_table_is_the_cascade_on_the_sample_bit_for_bit():
+    """`command_on_table` against `command` on `PlanReference.__call__`'s sample, tick by
+    tick on two copies of one cascade (its first tick, which starts the differentiator, and
+    an attitude target's tick are left to the caller's `command`)."""
+    import copy
+
+    from heli_mj.control.cascade import CascadeController
+    from heli_mj.model.params import HeliParams
+    from heli_mj.model.trim import trim
+    from heli_mj.planning.reference import PlanReference
+    rng = np.random.default_rng(7)
+    t = 0.001 * np.arange(3000)
+    ref = PlanReference(t, *[0.3 * rng.normal(size=(3000, 3)) for _ in range(5)])
+    a = CascadeController(HeliParams(), 0.004)
+    b = copy.deepcopy(a)
+    x = trim(HeliParams()).x0.copy()
+    tab, t0, dt = ref.grid
+    for k in range(600):
+        tk = 0.004 * k + 0.0003
+        x = x + 0.01 * rng.normal(size=12)
+        ua = a.command(x, *ref(tk))
+        done = b.command_on_table(x, tab, t0, dt, tk)
+        if k == 0:  # the differentiator's start: left to the caller
+            assert done is None
+            ub = b.command(x, *ref(tk))
+        else:
+            ub, row = done
+            np.testing.assert_array_equal(row, ref.sample(tk))
+        np.testing.assert_array_equal(ua, ub)
+        np.testing.assert_array_equal(a._out, b._out)
+        np.testing.assert_array_equal(a.translational.integral, b.translational.integral)
+        np.testing.assert_array_equal(a.diff.z, b.diff.z)
+    # an attitude target's tick is `command`'s numpy form: left to the caller, untouched
+    b.set_attitude_target(np.full(3, 0.05), np.zeros(3), 0.5)
+    before = (b._out.copy(), b.translational.integral.copy(), b.diff.z.copy())
+    assert b.command_on_table(x, tab, t0, dt, 2.5) is None
+    for u, v in zip(before, (b._out, b.translational.integral, b.diff.z), strict=True):
+        np.testing.assert_array_equal(u, v)
+
+
+def test_landing_pilot_tracks_on_the_table_only_where_it_is_the_reference():
+    thesis = build_landing(preset("thesis")).pilot
+    thesis.start(np.array([3.0, 3.0, -8.0, 0, 0, 0, 0.0477, 0, 0, 0, 0, 0]))
+    assert thesis._plain_reference() is thesis.ref_fn
+    real = build_landing(preset("realistic")).pilot
+    real.ref_fn = thesis.ref_fn
+    assert real.uncertain and real._plain_reference() is None

@@ -19,7 +19,8 @@ import numpy as np
 
 from heli_mj._jit import HAVE_NUMBA, njit
 
-__all__ = ["HAVE_NUMBA", "cascade_tick", "pack_constants"]
+__all__ = ["HAVE_NUMBA", "cascade_tick", "cascade_tick_on_table", "pack_constants",
+           "table_row"]
 
 # layout of the cascade's constants (`pack_constants`)
 P_DT, P_ILIM, P_TILT, P_COS_TRIM, P_TM_LO, P_TM_HI = range(6)
@@ -123,3 +124,28 @@ def cascade_tick(x, pos_ref, vel_ref, acc_ref, integral, freeze, z, K_tr, L_att,
     out[OUT_U + 1] = eq[1] - ua[1]
     out[OUT_U + 2] = T_M
     out[OUT_U + 3] = eq[2] - ua[2]
+
+
+@njit(cache=True)
+def table_row(tab, t0, dt, t, row):
+    """Row t of a table sampled on the uniform grid t0 + k dt, into `row`: the neighbouring
+    rows linearly interpolated, the end rows held outside the grid (the operations of
+    `heli_mj.planning.reference.PlanReference.sample` at one time, in the same order)."""
+    n = tab.shape[0]
+    s = min(max((t - t0) / dt, 0.0), n - 1.0)
+    i = min(int(s), n - 2)
+    f = s - i
+    g = 1.0 - f
+    for j in range(tab.shape[1]):
+        row[j] = tab[i, j] * g + tab[i + 1, j] * f
+
+
+@njit(cache=True)
+def cascade_tick_on_table(x, tab, t0, dt, t, row, integral, freeze, z, K_tr, L_att, u0_grid,
+                          c, out):
+    """`table_row(tab, t0, dt, t, row)`, a reference (position, velocity, acceleration in its
+    first nine columns), then `cascade_tick` on it: one call for a control tick that follows
+    a plan's continuous reference (thesis 6.2.1)."""
+    table_row(tab, t0, dt, t, row)
+    cascade_tick(x, row[0:3], row[3:6], row[6:9], integral, freeze, z, K_tr, L_att, u0_grid,
+                 c, out)

@@ -260,6 +260,26 @@ class CascadeController:
             return u
         return self._command(x, pos_ref, vel_ref, acc_ref)
 
+    def command_on_table(self, x: np.ndarray, table: np.ndarray, t0: float, dt: float,
+                         t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """`command(x, pos, vel, acc)` on the reference row t of `table` (a uniform grid
+        t0 + k dt, rows linearly interpolated and held at the ends, position, velocity and
+        acceleration in its first nine columns: a plan's continuous reference), sampled and
+        commanded in one compiled call (`_kernels.cascade_tick_on_table`): (rotor inputs,
+        the row). Only for `_command`'s compiled tick once started (no thrust observer, no
+        attitude target); None otherwise (nothing done: the caller samples and calls
+        `command`, whose numpy form is not indifferent to its inputs' memory layout)."""
+        if (self.thrust_observer is not None or self._att_target is not None
+                or not self.diff.started or self.diff2 is not None or self.flap is not None
+                or not self.config.rate_reference):
+            return None
+        row = np.empty(table.shape[1])
+        tr = self.translational
+        _kernels.cascade_tick_on_table(x, table, t0, dt, t, row, tr.integral,
+                                       tr.freeze_integral, self.diff.z, self._k_Ktr,
+                                       self._L_att, self._k_grid, self._kc, self._out)
+        return self._out[0:4].copy(), row
+
     def observe_thrust(self, specific_force_z: float | None, hold: bool = False) -> None:
         """The newest accelerometer reading along the body's z axis (m/s^2, FRD; None: none
         this tick) for the thrust observer, `hold` while the skids carry weight; nothing

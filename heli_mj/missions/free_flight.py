@@ -27,23 +27,39 @@ FREE_FLIGHT_ORIGIN = np.array([-80.0, -80.0, -60.0])  # NED, m
 
 
 class TrajectoryPilot(BasePilot):
-    """Cascade tracking a reference trajectory (t -> pos, vel, acc), every control step."""
+    """Cascade tracking a reference trajectory (t -> pos, vel, acc), every control step.
+
+    `table` (optional): a callable returning, at each tick, a plan reference (anything with
+    `grid`, e.g. `heli_mj.planning.reference.PlanReference`) whose scalar `__call__` is what
+    `trajectory` returns now, or None; while it gives one, the tick samples it inside the
+    cascade's compiled call (`CascadeController.command_on_table`, the same bits)."""
 
     phase = "track"
 
-    def __init__(self, cascade: CascadeController, trajectory):
+    def __init__(self, cascade: CascadeController, trajectory, table=None):
         self.cascade = cascade
         self.trajectory = trajectory
+        self.table = table
         self._ref: Reference | None = None
         self._target: tuple | None = None
+        self._target_row: np.ndarray | None = None  # or the sampled row (15,) of a table
 
     def command(self, obs):
         c = self.cascade
         if c.thrust_observer is not None:
             c.observe_thrust(self.specific_force_z(obs), hold=bool(obs.weight_on_skids))
-        pos, vel, acc = self.trajectory(obs.t)
-        self._target = (pos, vel, acc)
+        t = obs.t
         self._ref = None  # built when asked for (a sink's record), not at every tick
+        ref = self.table() if self.table is not None else None
+        if ref is not None and t.__class__ is float:
+            tab, t0, dt = ref.grid
+            done = c.command_on_table(obs.x, tab, t0, dt, t)
+            if done is not None:
+                self._target = None
+                u, self._target_row = done
+                return u
+        pos, vel, acc = self.trajectory(t)
+        self._target, self._target_row = (pos, vel, acc), None
         return self.cascade.command(obs.x, pos, vel, acc)
 
     def specific_force_z(self, obs) -> float | None:
@@ -53,6 +69,9 @@ class TrajectoryPilot(BasePilot):
         return None if imu is None else float(imu.value[5])
 
     def reference(self):
+        if self._target is None and self._target_row is not None:
+            row = self._target_row
+            self._target = (row[0:3], row[3:6], row[6:9])
         if self._ref is None and self._target is not None:
             c = self.cascade
             self._ref = Reference(*self._target, c.last_euler_ref, c.last_euler_rate_ref)

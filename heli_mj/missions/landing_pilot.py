@@ -37,7 +37,7 @@ from heli_mj.model.dynamics import rotation
 from heli_mj.model.params import HeliParams
 from heli_mj.model.rotor import reaction_torque
 from heli_mj.model.state import ATTITUDE, EUL, POS, VEL
-from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
+from heli_mj.planning import Plan, PlanReference, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.sim.observation import Observation
 from heli_mj.world.deck import DeckMotion, DeckState
@@ -97,7 +97,7 @@ class LandingPilot(BasePilot):
         self.t_touchdown: float | None = None
         self._next_replan = np.inf
         # the cascade tracking whatever plan reference is current
-        self._track = TrajectoryPilot(self.cascade, self._reference_at)
+        self._track = TrajectoryPilot(self.cascade, self._reference_at, self._plain_reference)
         # the pilot's own altimeter and tag readings as pad heights for the deck predictor
         # (None: not in use)
         sensing = cfg.sensing
@@ -620,6 +620,9 @@ class LandingPilot(BasePilot):
         """The plan's reference, with the terminal press (`_press`) added, held back by the
         deck guard (`DeckGuard`) where it would close on the deck too fast."""
         pos, vel, acc = self.ref_fn(t)
+        if not self.uncertain and self.guard is None:  # the thesis: no press, pad, guard
+            self._pad = None
+            return pos, vel, acc
         press = self._press(t)
         if press is not None:
             pos, vel = pos + press[0], vel + press[1]
@@ -633,6 +636,14 @@ class LandingPilot(BasePilot):
                 t, pos, vel, acc, self.deck.state, landing,
                 None if planned is None else (lambda tt: planned_deck_state(planned, tt)))
         return pos, vel, acc
+
+    def _plain_reference(self) -> PlanReference | None:
+        """The plan's reference when `_reference_at` is exactly its sample (no terminal press,
+        pad tracking or deck guard: not under the uncertain decision), else None."""
+        ref = self.ref_fn
+        if ref.__class__ is PlanReference and not self.uncertain and self.guard is None:
+            return ref
+        return None
 
     def _pad_track(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -745,7 +756,8 @@ class LandingPilot(BasePilot):
                 self.phase = "hover"
                 if self._wave_off_at_hover:
                     self._wave_off(t, self._wave_off_at_hover)
-        self._feed_relative(obs)
+        if self.relative is not None:
+            self._feed_relative(obs)
         if self.phase == "hover" and t >= self.t_touchdown_plan - 1e-9:
             self._begin_touchdown(t, x)
         elif self.phase == "touchdown" and not self._check_prediction(t, x) \

@@ -88,6 +88,12 @@ class PlanReference:
         object.__setattr__(self, "_dt", float(self.t[1] - self.t[0]))
         object.__setattr__(self, "_t0", float(self.t[0]))
 
+    @property
+    def grid(self) -> tuple[np.ndarray, float, float]:
+        """(table, t0, dt): the (N, 15) rows `sample` interpolates (position, velocity,
+        acceleration, euler, euler_rate) on the uniform grid t0 + k dt (read-only use)."""
+        return self._table, self._t0, self._dt
+
     def sample(self, t: float | np.ndarray) -> np.ndarray:
         """(..., 15): position, velocity, acceleration, euler, euler_rate at t."""
         tab = self._table
@@ -113,7 +119,8 @@ class PlanReference:
 
     def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) at t (scalar or array)."""
-        v = self.sample(t)
+        v = (_sample_row(self._table, self._t0, self._dt, t) if isinstance(t, float)
+             else self.sample(t))
         return v[..., 0:3], v[..., 3:6], v[..., 6:9]
 
 
