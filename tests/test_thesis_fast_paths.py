@@ -102,3 +102,44 @@ def test_landing_pilot_tracks_on_the_table_only_where_it_is_the_reference():
     real = build_landing(preset("realistic")).pilot
     real.ref_fn = thesis.ref_fn
     assert real.uncertain and real._plain_reference() is None
+
+
+def test_sim_sinusoid_rows_are_the_deck_rows_bit_for_bit():
+    from heli_mj.sim._kernels import sinusoid_rows
+    from heli_mj.world.deck import _sinusoid_rows
+    for deck in (SinusoidDeck(), SinusoidDeck(dt_pf=4.5, scale=0.3, omega=0.8,
+                                              mean_position=(1.0, -2.0, 0.5))):
+        for t in (0.0, 1e-3, 2.718, 17.004, 123.456):
+            a, b = np.empty((6, 3)), np.empty((6, 3))
+            sinusoid_rows(t, deck._eq61, a)
+            _sinusoid_rows(t, deck._eq61, b)
+            np.testing.assert_array_equal(a, b)
+
+
+def test_loop_deck_tick_in_is_deck_state_then_tick_in_bit_for_bit():
+    """The eq. 6.1 deck's one-call tick start against `deck.state` then `_tick_in` on a copy
+    of the same MjData: the same deck state, MjData (deck pose, velocity, feed-forward) and
+    helicopter state; another deck takes the two calls."""
+    import mujoco
+
+    run = build_landing(preset("thesis", dt_pf=1.5))
+    sim = run.sim
+    assert sim._sinusoid is sim.deck and sim._compiled
+    run.pilot.start(run.x0)
+    for _ in range(300):
+        sim.step()
+    d = sim.scene.data
+    ref = mujoco.MjData(sim.scene.model)
+    mujoco.mj_copyData(ref, sim.scene.model, d)
+    t = float(d.time)
+    ds, x = sim._deck_tick_in(t)
+    data, sim._data = sim._data, ref  # the reference path on the copy
+    sim._qpos, sim._qvel, sim._xfrc = ref.qpos, ref.qvel, ref.xfrc_applied
+    sim._sinusoid = None
+    ds_ref, x_ref = sim._deck_tick_in(t)
+    np.testing.assert_array_equal(x, x_ref)
+    for f in ("position", "euler", "velocity", "euler_rate", "acceleration", "euler_acc"):
+        np.testing.assert_array_equal(getattr(ds, f), getattr(ds_ref, f))
+    assert type(ds) is type(ds_ref) and ds.t == ds_ref.t == t
+    for f in ("qpos", "qvel", "xfrc_applied"):
+        np.testing.assert_array_equal(getattr(data, f), getattr(ref, f))

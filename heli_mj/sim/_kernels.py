@@ -15,7 +15,8 @@ import numpy as np
 
 from heli_mj._jit import HAVE_NUMBA, njit
 
-__all__ = ["HAVE_NUMBA", "TickConstants", "deck_and_state", "may_reach_deck", "rotor_ctrl"]
+__all__ = ["HAVE_NUMBA", "TickConstants", "deck_and_state", "may_reach_deck", "rotor_ctrl",
+           "sinusoid_deck_and_state"]
 
 # layout of the scene's constants (`TickConstants.of`)
 C_DECK_QADR, C_DECK_VADR, C_DECK_BODY, C_HELI_QADR, C_HELI_VADR = range(5)
@@ -105,6 +106,37 @@ def deck_and_state(position, euler, velocity, euler_rate, acceleration, euler_ac
     x[7] = math.asin(max(-1.0, min(1.0, r20)))
     x[8] = math.atan2(-r10, r00)
     x[9], x[10], x[11] = qvel[hv + 3], -qvel[hv + 4], -qvel[hv + 5]
+
+
+@njit(cache=True)
+def sinusoid_rows(t, p, out):
+    """Eq. 6.1 at t into the (6, 3) `out` from `SinusoidDeck._eq61` p = (dt_pf, w, A_s,
+    A_Theta, mean): `heli_mj.world.deck._sinusoid_rows`'s operations, in its order (here too,
+    so that numba's cache of `sinusoid_deck_and_state` depends on this file alone; a test
+    pins both)."""
+    w = p[1]
+    ph = w * (t - p[0])
+    s, c = math.sin(ph), math.cos(ph)
+    wc = w * c
+    aa = -w * w * s
+    for i in range(3):
+        As, Ae = p[2 + i], p[5 + i]
+        out[0, i] = p[8 + i] + As * s
+        out[1, i] = Ae * s
+        out[2, i] = As * wc
+        out[3, i] = Ae * wc
+        out[4, i] = As * aa
+        out[5, i] = Ae * aa
+
+
+@njit(cache=True)
+def sinusoid_deck_and_state(t, p, rows, qpos, qvel, xfrc, c, x):
+    """The deck of eq. 6.1 (`SinusoidDeck`, constants p) at t into the (6, 3) `rows`
+    (`sinusoid_rows`), then `deck_and_state` on them: a thesis tick's deck state,
+    prescription and helicopter state in one call."""
+    sinusoid_rows(t, p, rows)
+    deck_and_state(rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], qpos, qvel, xfrc,
+                   c, x)
 
 
 @njit(cache=True)

@@ -32,7 +32,7 @@ from heli_mj.sim import _kernels
 from heli_mj.sim.air import AirLoop
 from heli_mj.sim.observation import Observation, skid_clearance
 from heli_mj.sim.scene import SKID_GEOMS, Scene
-from heli_mj.world.deck import DeckMotion, DeckState
+from heli_mj.world.deck import DeckMotion, DeckState, SinusoidDeck, rows_state
 from heli_mj.world.wind import Wind
 
 _ZERO3 = np.zeros(3)
@@ -284,6 +284,8 @@ class Simulation:
         self._compiled = all(getattr(cls, f) is getattr(Scene, f)
                              for f in ("prescribe_deck", "heli_state", "apply_rotor"))
         self._kc, self._ctrl_adr = _kernels.TickConstants.of(scene)
+        # eq. 6.1's deck (the thesis's): its state computed in the same compiled call
+        self._sinusoid = deck if type(deck) is SinusoidDeck else None
         # MjData's arrays as views made once (each attribute read makes a new view; the
         # buffers never move)
         d = self._data = scene.data
@@ -317,6 +319,19 @@ class Simulation:
         mujoco.mj_forward(sc.model, sc.data)
 
     # -- one control tick ----------------------------------------------------------------
+    def _deck_tick_in(self, t: float) -> tuple[DeckState, np.ndarray]:
+        """`deck.state(t)` and `_tick_in` on it: for eq. 6.1's deck (`SinusoidDeck`) and the
+        compiled path, the deck's rows, its prescription and the state in one compiled call
+        (`_kernels.sinusoid_deck_and_state`, the same operations)."""
+        deck = self.deck
+        if deck is self._sinusoid and self._compiled:
+            P, x = np.empty((6, 3)), np.empty(12)
+            _kernels.sinusoid_deck_and_state(t, deck._eq61, P, self._qpos, self._qvel,
+                                             self._xfrc, self._kc, x)
+            return rows_state(t, P), x
+        ds = deck.state(t)
+        return ds, self._tick_in(ds)
+
     def _tick_in(self, ds: DeckState) -> np.ndarray:
         """`Scene.prescribe_deck(ds)` then `Scene.heli_state()`, in one compiled call."""
         sc = self.scene
@@ -386,8 +401,7 @@ class Simulation:
         d = sc.data
         n = self.control_every if nstep is None else int(nstep)
         t = float(d.time)
-        ds = self.deck.state(t)
-        x = self._tick_in(ds)  # deck pose and velocity at the tick, feed-forward, state
+        ds, x = self._deck_tick_in(t)  # deck pose and velocity at the tick, feed-forward, state
         if self.perception is None:  # the truth: skids in contact at the last physics step
             obs = Observation.perfect(t, x, ds, self._skids_loaded())
         else:

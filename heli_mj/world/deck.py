@@ -121,10 +121,7 @@ class SinusoidDeck:
         t = float(t)
         P = _empty((6, 3))
         _sinusoid_rows(t, self._eq61, P)
-        ds = _new(DeckState)  # a frozen dataclass, filled without its per-field __init__
-        ds.__dict__.update(t=t, position=P[0], euler=P[1], velocity=P[2],
-                           euler_rate=P[3], acceleration=P[4], euler_acc=P[5])
-        return ds
+        return rows_state(t, P)
 
     def amplitude_bound(self) -> np.ndarray:
         return self.scale * np.asarray(self.amp_position)
@@ -132,6 +129,16 @@ class SinusoidDeck:
 
 _new = object.__new__
 _empty = np.empty
+
+
+def rows_state(t: float, P: np.ndarray) -> DeckState:
+    """The `DeckState` at t whose arrays are the rows of the (6, 3) `P` (position, Euler
+    angles, velocity, Euler rates, acceleration, Euler accelerations; views, not copies),
+    built as `deck_state` builds it."""
+    ds = _new(DeckState)  # a frozen dataclass, filled without its per-field __init__
+    ds.__dict__.update(t=t, position=P[0], euler=P[1], velocity=P[2],
+                       euler_rate=P[3], acceleration=P[4], euler_acc=P[5])
+    return ds
 
 
 @njit(cache=True)
