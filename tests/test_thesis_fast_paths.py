@@ -143,3 +143,38 @@ def test_loop_deck_tick_in_is_deck_state_then_tick_in_bit_for_bit():
     assert type(ds) is type(ds_ref) and ds.t == ds_ref.t == t
     for f in ("qpos", "qvel", "xfrc_applied"):
         np.testing.assert_array_equal(getattr(data, f), getattr(ref, f))
+
+
+def test_watched_ticks_keep_their_start_only_while_someone_may_replay():
+    """Before the touchdown the judge may replay a watched tick (its start is kept); after
+    it, the settle watch's ticks are watched but not kept, and `replay_to` says so. An
+    observer without `may_replay` that needs the steps keeps them kept."""
+    from heli_mj.errors import SimulationError
+
+    run = build_landing(preset("thesis"))
+    sim, judge = run.sim, run.judge
+    run.pilot.start(run.x0)
+    kept_before = []
+    while judge.t_touchdown is None:
+        sim.step()
+        if sim._block.n:
+            kept_before.append(sim._kept)
+    assert kept_before and all(kept_before)
+    for _ in range(5):
+        sim.step()
+        assert sim._block.n == 4 and not sim._kept
+    with pytest.raises(SimulationError, match="may_replay"):
+        sim.replay_to(1)
+
+    class Watcher:  # needs every step, says nothing of replaying
+        def observe_block(self, sim, blk):
+            pass
+
+    sim._block_obs.append(Watcher())
+    sim._needs.append(None)
+    sim._replays.append(None)
+    sim.step()
+    assert sim._kept
+    t, x, ds = sim.replay_to(2)
+    sim.restore_tick_end()
+    assert t == pytest.approx(sim.tick_t + 2 * sim.scene.timestep)

@@ -173,7 +173,10 @@ class BlockObserver(Protocol):
     """Part of the loop that watches every physics step of a tick (the touchdown judge).
     An optional `needs_steps(sim, n) -> bool`, asked before each tick of n steps, lets the
     loop run a tick in one `mj_step(nstep=n)` (the block then has no rows) when the observer
-    can prove it needs no step's sensors."""
+    can prove it needs no step's sensors. `Simulation.replay_to` is for a tick whose steps
+    were kept; an optional `may_replay(sim) -> bool`, asked at such a tick of an observer
+    that needs its steps, False lets the loop skip keeping the tick's start state for it
+    (without it, an observer that needs the steps may replay)."""
 
     def observe_block(self, sim: Simulation, block: TickBlock) -> None: ...
 
@@ -250,6 +253,8 @@ class Simulation:
         self._block_obs = [o for o in self.observers if hasattr(o, "observe_block")]
         self._rec_obs = [o for o in self.observers if not hasattr(o, "observe_block")]
         self._needs = [getattr(o, "needs_steps", None) for o in self._block_obs]
+        self._replays = [getattr(o, "may_replay", None) for o in self._block_obs]
+        self._kept = False  # the last watched tick's start state is kept (`replay_to`)
         # sinks' sampling: rate (None = every tick) and the index of the next due sample
         self._sink_rate = [_rate_of(s) for s in self.sinks]
         self._sink_next = [0] * len(self.sinks)
@@ -444,12 +449,14 @@ class Simulation:
         steps = listen and (bool(self._rec_obs) or bool(self._pending_events)
                             or self._plan is not None or self.pilot.phase != self._last_phase
                             or self._any_sink_due(t))
+        keep = steps  # with records due, the tick's start is kept for any observer
         if not steps:
-            for need in self._needs:
+            for i, need in enumerate(self._needs):
                 if need is None or need(self, n):
                     steps = True
+                    keep = self._may_replay(i, n)
                     break
-        self._advance(n, steps, t)
+        self._advance(n, steps, t, keep)
         self.k += n
         blk = self._block
         for ob in self._block_obs:
@@ -473,16 +480,31 @@ class Simulation:
             self._deliver(rec, special or bool(rec.events))
         return rec
 
-    def _advance(self, n: int, steps: bool = True, t0: float | None = None) -> None:
+    def _may_replay(self, first: int, n: int) -> bool:
+        """Whether a block observer that needs this tick's steps may replay it: the first
+        that needs them (index `first`) or any after it (`BlockObserver.may_replay`)."""
+        needs, replays = self._needs, self._replays
+        for i in range(first, len(needs)):
+            if i > first and needs[i] is not None and not needs[i](self, n):
+                continue
+            r = replays[i]
+            if r is None or r(self):
+                return True
+        return False
+
+    def _advance(self, n: int, steps: bool = True, t0: float | None = None,
+                 keep: bool = True) -> None:
         """n physics steps with the inputs now in MjData: one `mj_step` call each, keeping
         every step's sensors for the block observers (`stepwise` False: one `mujoco.rollout`
         call, the same bits), or (`steps` False: no observer needs them) one
-        `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it."""
+        `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it. `keep`
+        False: no observer replays this tick, its start state is not kept (stepwise)."""
         sc = self.scene
         m, d = sc.model, sc.data
         if t0 is None:
             t0 = float(d.time)
         if self._sd is None or n < 1 or not steps:
+            self._kept = False
             if n > 0:
                 mujoco.mj_step(m, d, nstep=n)
             blk = self._block = self._no_rows
@@ -491,10 +513,11 @@ class Simulation:
         if n > self._sd.shape[1]:
             self._ctrl = np.empty((1, n, self._cvec.size))
             self._sd = np.empty((1, n, m.nsensordata))
-        # the tick's start, for `replay_to`
-        mujoco.mj_getState(m, d, self._state0[0], _FULL)
-        np.copyto(self._warm0[0], self._warm_now)
-        mujoco.mj_getState(m, d, self._cvec, _CONTROL_SPEC)
+        self._kept = keep or not self.stepwise
+        if self._kept:  # the tick's start, for `replay_to` (and the rollout's start)
+            mujoco.mj_getState(m, d, self._state0[0], _FULL)
+            np.copyto(self._warm0[0], self._warm_now)
+            mujoco.mj_getState(m, d, self._cvec, _CONTROL_SPEC)
         full = n == self._sd.shape[1]
         sd = self._sd if full else self._sd[:, :n]
         if self.stepwise:
@@ -527,7 +550,13 @@ class Simulation:
         """Re-run the last tick from its start up to and through its step j, leaving MjData
         as the per-step loop `mj_step1 -> mj_step2` would (contacts, forces and velocities of
         step j; `Scene.heli_deck_contacts` and `point_velocity_ned` are valid). Returns (t, x,
-        deck) of step j (the state before it). Call `restore_tick_end` afterwards."""
+        deck) of step j (the state before it). Call `restore_tick_end` afterwards. A
+        SimulationError if the last tick's start was not kept (its steps not watched, or every
+        observer that watched them said it would not replay: `BlockObserver.may_replay`)."""
+        if not self._kept:
+            raise SimulationError(
+                "replay_to: the last tick's start state was not kept (no block observer that "
+                "needed its steps said it may replay: BlockObserver.may_replay)")
         sc = self.scene
         m, d = sc.model, sc.data
         mujoco.mj_getState(m, d, self._end_state, _FULL)

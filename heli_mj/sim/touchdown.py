@@ -197,6 +197,11 @@ class TouchdownJudge:
                                        self._clear_margin_a, sim.tick_x, ds.velocity,
                                        ds.euler_rate, _HELI_REACH, _DECK_REACH, n, self._dt)
 
+    def may_replay(self, sim) -> bool:
+        """The judge replays a tick (`sim.replay_to`) only to measure the first contact and
+        the touchdown: never once it has touched down."""
+        return self.t_touchdown is None
+
     def needs_steps_reference(self, sim, n: int) -> bool:
         """`needs_steps` before the first contact as plain Python (the readable form of the
         compiled `sim._kernels.may_reach_deck`; a test pins both)."""
