@@ -276,21 +276,23 @@ class TouchdownJudge:
         _watch_steps(blk.sensordata, m, blk.t0, blk.dt, self.t_first_contact, found, tail,
                      normal, quat, fp, gear, self._r0_deck, self._wconst, self.tail_strike,
                      self.tipped_over, self.slide, self._wnz, out)
-        if out[_W_RARE]:
+        o = out.tolist()  # floats: one conversion, not one per figure
+        if o[_W_RARE]:
             return False
-        self.normal_force = float(out[_W_F_LAST])
-        self.max_normal_force = max(self.max_normal_force, float(out[_W_F_MAX]))
+        self.normal_force = o[_W_F_LAST]
+        self.max_normal_force = max(self.max_normal_force, o[_W_F_MAX])
         if len(gear):
-            self.max_gear_deflection = max(self.max_gear_deflection, float(out[_W_GEAR]))
-        # tilt off N_pf from its cosine, clipped in the kernel (see `_watch`)
-        tilt = np.degrees(np.arccos(self._wnz[:m]))
-        self.max_tilt_deg = max(self.max_tilt_deg, float(tilt.max()))
-        self.slide_distance = max(self.slide_distance, float(out[_W_SLIDE]))
-        n_w = int(out[_W_N_WINDOW])
+            self.max_gear_deflection = max(self.max_gear_deflection, o[_W_GEAR])
+        # tilt off N_pf from its cosine, clipped in the kernel (see `_watch`); the largest in
+        # degrees (x * 180 / pi is monotone: the largest angle's is the largest in degrees)
+        tilt = math.degrees(float(np.arccos(self._wnz[:m]).max()))
+        self.max_tilt_deg = max(self.max_tilt_deg, tilt)
+        self.slide_distance = max(self.slide_distance, o[_W_SLIDE])
+        n_w = int(o[_W_N_WINDOW])
         if n_w:
-            self._f_sum += float(out[_W_F_WINDOW])
+            self._f_sum += o[_W_F_WINDOW]
             self._f_n += n_w
-        self._t_last_contact = float(out[_W_T_LAST])
+        self._t_last_contact = o[_W_T_LAST]
         self._airborne = False
         return True
 
