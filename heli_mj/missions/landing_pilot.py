@@ -78,6 +78,7 @@ class LandingPilot(BasePilot):
             feed.keep_s = max(feed.keep_s, self.pcfg.limits_window_s)
         self.dt = dt
         self.cascade = CascadeController(params, dt, cfg.cascade, cfg.actuators.build())
+        self._terminal_on = not cfg.cascade.terminal_attitude_s <= 0.0  # `_terminal_attitude`
         self.planner = TrajectoryPlanner(params, cfg.mpc)
         self.phase = "approach"
         self.plan: Plan | None = None
@@ -763,8 +764,10 @@ class LandingPilot(BasePilot):
         elif self.phase == "touchdown" and not self._check_prediction(t, x) \
                 and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
-        self._terminal_attitude(t)
-        return self._let_down_step(t, x, self._track.command(obs))
+        if self._terminal_on:
+            self._terminal_attitude(t)
+        u = self._track.command(obs)
+        return self._let_down_step(t, x, u) if self.uncertain else u
 
     def _skid_clearance(self, t: float, x: np.ndarray) -> float:
         """The lowest skid corner's height (m) above the nowcast deck plane, on the estimate

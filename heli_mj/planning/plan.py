@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -51,12 +52,14 @@ class Plan:
         """Number of samples (steps of T_s) in the horizon."""
         return len(self.t) - 1
 
-    @property
+    # cached (the landing pilot reads t_end at every tick of its approach): a plan's sample
+    # times are never changed after the solve
+    @cached_property
     def t0(self) -> float:
         """Start time of the plan (s)."""
         return float(self.t[0])
 
-    @property
+    @cached_property
     def t_end(self) -> float:
         """End time t_m of the plan (s)."""
         return float(self.t[-1])

@@ -402,44 +402,32 @@ class Simulation:
         tick's record when one was built (a sink was due, an Observer listens, or something
         happened while sinks listen), else None; `tick_t`, `tick_x` and `tick_events` are
         always set."""
-        sc = self.scene
-        d = sc.data
         n = self.control_every if nstep is None else int(nstep)
-        t = float(d.time)
+        t = float(self._data.time)
         ds, x = self._deck_tick_in(t)  # deck pose and velocity at the tick, feed-forward, state
-        if self.perception is None:  # the truth: skids in contact at the last physics step
+        perception = self.perception
+        if perception is None:  # the truth: skids in contact at the last physics step
             obs = Observation.perfect(t, x, ds, self._skids_loaded())
         else:
-            obs = self.perception.perceive(self, t, x, ds)
+            obs = perception.perceive(self, t, x, ds)
         self.tick_obs = obs
         self.tick_x_pilot = obs.x
-        u = self.pilot.command(obs)
+        pilot = self.pilot
+        u = pilot.command(obs)
         if self.air is None:
             self._tick_out(u)
-        rep = self.pilot.report()
+        rep = pilot.report()
         if rep is not None:
             self._take_report(rep)
-        lock = None if self._harpoon is None else self._deck_lock(t, x, ds)
-        if self.air is not None:  # actuators, rotor in moving air, ground effect, drag
-            u_cmd = _ZERO4 if u is None else np.asarray(u, dtype=float)
-            gust = None if self.wind is None else np.asarray(self.wind.velocity(t), dtype=float)
-            u_rotor, drag = self.air.tick(t, x, u, ds, gust)
-            self._tick_out(u_rotor)
-            self.u = u_cmd  # the pilot's command (the rotor's is the actuators')
-            sc.apply_external_force(drag if lock is None else drag + lock)
-            wind = self.air.last_air_cg
-        elif self.wind is None:
-            wind = _ZERO3
-            if lock is not None:
-                sc.apply_external_force(lock)
-        else:  # drag held over the tick (eq. 2.24)
-            wind = np.asarray(self.wind.velocity(t), dtype=float)
-            drag = drag_force(sc.params, x[VEL], wind)
-            sc.apply_external_force(drag if lock is None else drag + lock)
+        if self.air is None and self.wind is None and self._harpoon is None:
+            wind = _ZERO3  # the thesis: no air, drag or deck lock
+        else:
+            wind = self._tick_forces(t, x, ds, u)
         self.tick_t, self.tick_x = t, x
         listen = bool(self.sinks) or bool(self._rec_obs)
         poses = None
         if listen:
+            sc, d = self.scene, self._data
             hq = d.qpos[sc.heli_qadr:sc.heli_qadr + 7].copy()
             dq = d.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy()
             poses = (hq[0:3], hq[3:7], dq[0:3], dq[3:7])
@@ -491,6 +479,29 @@ class Simulation:
             if r is None or r(self):
                 return True
         return False
+
+    def _tick_forces(self, t: float, x: np.ndarray, ds: DeckState, u) -> np.ndarray:
+        """The tick's forces besides the pilot's rotor inputs: the deck lock's pull
+        (`_deck_lock`), then the air loop's actuators, rotor and drag (`self.air`), or the
+        wind's drag held over the tick (eq. 2.24). Returns the wind at the helicopter (NED)."""
+        sc = self.scene
+        lock = None if self._harpoon is None else self._deck_lock(t, x, ds)
+        if self.air is not None:  # actuators, rotor in moving air, ground effect, drag
+            u_cmd = _ZERO4 if u is None else np.asarray(u, dtype=float)
+            gust = None if self.wind is None else np.asarray(self.wind.velocity(t), dtype=float)
+            u_rotor, drag = self.air.tick(t, x, u, ds, gust)
+            self._tick_out(u_rotor)
+            self.u = u_cmd  # the pilot's command (the rotor's is the actuators')
+            sc.apply_external_force(drag if lock is None else drag + lock)
+            return self.air.last_air_cg
+        if self.wind is None:
+            if lock is not None:
+                sc.apply_external_force(lock)
+            return _ZERO3
+        wind = np.asarray(self.wind.velocity(t), dtype=float)
+        drag = drag_force(sc.params, x[VEL], wind)
+        sc.apply_external_force(drag if lock is None else drag + lock)
+        return wind
 
     def _advance(self, n: int, steps: bool = True, t0: float | None = None,
                  keep: bool = True) -> None:
