@@ -285,7 +285,7 @@ class TouchdownJudge:
             self.max_gear_deflection = max(self.max_gear_deflection, o[_W_GEAR])
         # tilt off N_pf from its cosine, clipped in the kernel (see `_watch`); the largest in
         # degrees (x * 180 / pi is monotone: the largest angle's is the largest in degrees)
-        tilt = math.degrees(float(np.arccos(self._wnz[:m]).max()))
+        tilt = math.degrees(float(_max(_arccos(self._wnz[:m]))))
         self.max_tilt_deg = max(self.max_tilt_deg, tilt)
         self.slide_distance = max(self.slide_distance, o[_W_SLIDE])
         n_w = int(o[_W_N_WINDOW])
@@ -496,6 +496,7 @@ class TouchdownJudge:
 
 
 # `_watch_steps`'s results
+_arccos, _max = np.arccos, np.maximum.reduce  # `ndarray.max` less its Python wrapper
 _W_RARE, _W_F_LAST, _W_F_MAX, _W_GEAR, _W_SLIDE, _W_F_WINDOW, _W_N_WINDOW, _W_T_LAST = range(8)
 _W_N = 8
 _PW_BLOCK = 128  # numpy's pairwise-summation block
