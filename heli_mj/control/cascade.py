@@ -221,6 +221,9 @@ class CascadeController:
         self._out = np.zeros(_kernels.N_OUT)
         self._out[2] = params.m * params.g
         self._att_target: tuple | None = None  # (Theta, Theta_dot, weight), the next step's
+        # `command_on_table`'s compiled case, as far as the configuration decides it
+        self._table_ok = (self.thrust_observer is None and self.diff2 is None
+                          and self.flap is None and bool(c.rate_reference))
 
     def set_attitude_target(self, euler: np.ndarray, euler_rate: np.ndarray,
                             weight: float) -> None:
@@ -269,9 +272,7 @@ class CascadeController:
         the row). Only for `_command`'s compiled tick once started (no thrust observer, no
         attitude target); None otherwise (nothing done: the caller samples and calls
         `command`, whose numpy form is not indifferent to its inputs' memory layout)."""
-        if (self.thrust_observer is not None or self._att_target is not None
-                or not self.diff.started or self.diff2 is not None or self.flap is not None
-                or not self.config.rate_reference):
+        if not self._table_ok or self._att_target is not None or not self.diff.started:
             return None
         row = np.empty(table.shape[1])
         tr = self.translational

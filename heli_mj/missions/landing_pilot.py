@@ -761,7 +761,7 @@ class LandingPilot(BasePilot):
             self._feed_relative(obs)
         if self.phase == "hover" and t >= self.t_touchdown_plan - 1e-9:
             self._begin_touchdown(t, x)
-        elif self.phase == "touchdown" and not self._check_prediction(t, x) \
+        elif self.phase == "touchdown" and not (self.uncertain and self._check_prediction(t, x)) \
                 and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
         if self._terminal_on:
