@@ -517,7 +517,7 @@ class Simulation:
         if self._sd is None or n < 1 or not steps:
             self._kept = False
             if n > 0:
-                mujoco.mj_step(m, d, nstep=n)
+                mujoco.mj_step(m, d, n)  # nstep positional: the binding parses it faster
             blk = self._block = self._no_rows
             blk.t0 = t0
             return
