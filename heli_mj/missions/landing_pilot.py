@@ -37,7 +37,7 @@ from heli_mj.model.dynamics import rotation
 from heli_mj.model.params import HeliParams
 from heli_mj.model.rotor import reaction_torque
 from heli_mj.model.state import ATTITUDE, EUL, POS, VEL
-from heli_mj.planning import Plan, TrajectoryPlanner, plan_touchdown
+from heli_mj.planning import Plan, PlanReference, TrajectoryPlanner, plan_touchdown
 from heli_mj.sim.loop import BasePilot, PilotReport, Reference
 from heli_mj.sim.observation import Observation
 from heli_mj.world.deck import DeckMotion, DeckState
@@ -78,6 +78,7 @@ class LandingPilot(BasePilot):
             feed.keep_s = max(feed.keep_s, self.pcfg.limits_window_s)
         self.dt = dt
         self.cascade = CascadeController(params, dt, cfg.cascade, cfg.actuators.build())
+        self._terminal_on = not cfg.cascade.terminal_attitude_s <= 0.0  # `_terminal_attitude`
         self.planner = TrajectoryPlanner(params, cfg.mpc)
         self.phase = "approach"
         self.plan: Plan | None = None
@@ -97,7 +98,7 @@ class LandingPilot(BasePilot):
         self.t_touchdown: float | None = None
         self._next_replan = np.inf
         # the cascade tracking whatever plan reference is current
-        self._track = TrajectoryPilot(self.cascade, self._reference_at)
+        self._track = TrajectoryPilot(self.cascade, self._reference_at, self._plain_reference)
         # the pilot's own altimeter and tag readings as pad heights for the deck predictor
         # (None: not in use)
         sensing = cfg.sensing
@@ -225,8 +226,7 @@ class LandingPilot(BasePilot):
             return t_lo
         if cfg.prediction_s - H >= cfg.window_s - 1e-9:
             ts = np.arange(t_lo, t_lo + cfg.window_s, 0.01)
-            deck = self.deck.forecast(ts)
-            score = [self._quiet_score(tk, deck)[1] for tk in ts]
+            score = quiet_scores(ts, self.deck.forecast(ts))
             return float(ts[int(np.argmin(score))])
         if t - self.t_touchdown_plan >= cfg.max_wait_s:
             return t_lo
@@ -621,6 +621,9 @@ class LandingPilot(BasePilot):
         """The plan's reference, with the terminal press (`_press`) added, held back by the
         deck guard (`DeckGuard`) where it would close on the deck too fast."""
         pos, vel, acc = self.ref_fn(t)
+        if not self.uncertain and self.guard is None:  # the thesis: no press, pad, guard
+            self._pad = None
+            return pos, vel, acc
         press = self._press(t)
         if press is not None:
             pos, vel = pos + press[0], vel + press[1]
@@ -634,6 +637,14 @@ class LandingPilot(BasePilot):
                 t, pos, vel, acc, self.deck.state, landing,
                 None if planned is None else (lambda tt: planned_deck_state(planned, tt)))
         return pos, vel, acc
+
+    def _plain_reference(self) -> PlanReference | None:
+        """The plan's reference when `_reference_at` is exactly its sample (no terminal press,
+        pad tracking or deck guard: not under the uncertain decision), else None."""
+        ref = self.ref_fn
+        if ref.__class__ is PlanReference and not self.uncertain and self.guard is None:
+            return ref
+        return None
 
     def _pad_track(self, t: float, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -746,14 +757,17 @@ class LandingPilot(BasePilot):
                 self.phase = "hover"
                 if self._wave_off_at_hover:
                     self._wave_off(t, self._wave_off_at_hover)
-        self._feed_relative(obs)
+        if self.relative is not None:
+            self._feed_relative(obs)
         if self.phase == "hover" and t >= self.t_touchdown_plan - 1e-9:
             self._begin_touchdown(t, x)
-        elif self.phase == "touchdown" and not self._check_prediction(t, x) \
+        elif self.phase == "touchdown" and not (self.uncertain and self._check_prediction(t, x)) \
                 and cfg.planner == "receding" and t >= self._next_replan:
             self._replan(t, x)
-        self._terminal_attitude(t)
-        return self._let_down_step(t, x, self._track.command(obs))
+        if self._terminal_on:
+            self._terminal_attitude(t)
+        u = self._track.command(obs)
+        return self._let_down_step(t, x, u) if self.uncertain else u
 
     def _skid_clearance(self, t: float, x: np.ndarray) -> float:
         """The lowest skid corner's height (m) above the nowcast deck plane, on the estimate
@@ -933,6 +947,37 @@ def settle_collective(cfg: LandingConfig, T_touchdown: float, since: float) -> f
     if cfg.hold_down:
         T_M -= f * cfg.hold_down
     return T_M
+
+
+def quiet_scores(ts: np.ndarray, deck: DeckMotion) -> np.ndarray:
+    """`LandingPilot._quiet_score(tk, deck)[1]` at every time of `ts` (the quiescent timing's
+    window): tilt of the deck normal from the vertical plus 0.05 |omega| (rad), with the
+    per-sample form's floating-point operations in the same order on arrays. The deck's
+    states are asked one by one (any `DeckMotion`); the trigonometry, N_pf's z (sec. 6.2.2),
+    Psi^-1 Theta_dot (eq. 2.18) and R (eq. 2.10) are elementwise (numpy's float64 cos, sin
+    and arccos give an array the bits they give each element), R omega_b is a stacked
+    matmul (the per-sample matrix-vector product, per matrix) and |omega| the square root of
+    each row's `dot` (what `np.linalg.norm` computes). A test pins both forms."""
+    states = [deck.state(float(tk)) for tk in ts]
+    E = np.array([s.euler for s in states], dtype=float).reshape(-1, 3)
+    D = np.array([s.euler_rate for s in states], dtype=float).reshape(-1, 3)
+    phi, theta, psi = E[:, 0], E[:, 1], E[:, 2]
+    cf, sf, ct, st = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    # DeckState.normal_up's z, then _quiet_score's clipped arccos of its negative
+    tilt = np.arccos(np.clip(-(-ct * cf), -1.0, 1.0))
+    # DeckState.omega_body (`body_rates`), then omega_world = R omega_body
+    dphi, dth, dpsi = D[:, 0], D[:, 1], D[:, 2]
+    omega_b = np.stack([dphi - dpsi * st, dth * cf + dpsi * sf * ct,
+                        -dth * sf + dpsi * cf * ct], axis=1)
+    R = np.ascontiguousarray(np.array([
+        [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+        [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+        [-st, ct * sf, ct * cf],
+    ]).transpose(2, 0, 1))
+    w = np.matmul(R, omega_b[:, :, None])[:, :, 0]
+    norm = np.array([math.sqrt(r.dot(r)) for r in w])
+    return tilt + 0.05 * norm
 
 
 def deck_mean(deck: DeckMotion) -> np.ndarray:

@@ -32,7 +32,7 @@ from heli_mj.sim import _kernels
 from heli_mj.sim.air import AirLoop
 from heli_mj.sim.observation import Observation, skid_clearance
 from heli_mj.sim.scene import SKID_GEOMS, Scene
-from heli_mj.world.deck import DeckMotion, DeckState
+from heli_mj.world.deck import DeckMotion, DeckState, SinusoidDeck, rows_state
 from heli_mj.world.wind import Wind
 
 _ZERO3 = np.zeros(3)
@@ -173,7 +173,10 @@ class BlockObserver(Protocol):
     """Part of the loop that watches every physics step of a tick (the touchdown judge).
     An optional `needs_steps(sim, n) -> bool`, asked before each tick of n steps, lets the
     loop run a tick in one `mj_step(nstep=n)` (the block then has no rows) when the observer
-    can prove it needs no step's sensors."""
+    can prove it needs no step's sensors. `Simulation.replay_to` is for a tick whose steps
+    were kept; an optional `may_replay(sim) -> bool`, asked at such a tick of an observer
+    that needs its steps, False lets the loop skip keeping the tick's start state for it
+    (without it, an observer that needs the steps may replay)."""
 
     def observe_block(self, sim: Simulation, block: TickBlock) -> None: ...
 
@@ -250,6 +253,8 @@ class Simulation:
         self._block_obs = [o for o in self.observers if hasattr(o, "observe_block")]
         self._rec_obs = [o for o in self.observers if not hasattr(o, "observe_block")]
         self._needs = [getattr(o, "needs_steps", None) for o in self._block_obs]
+        self._replays = [getattr(o, "may_replay", None) for o in self._block_obs]
+        self._kept = False  # the last watched tick's start state is kept (`replay_to`)
         # sinks' sampling: rate (None = every tick) and the index of the next due sample
         self._sink_rate = [_rate_of(s) for s in self.sinks]
         self._sink_next = [0] * len(self.sinks)
@@ -284,6 +289,8 @@ class Simulation:
         self._compiled = all(getattr(cls, f) is getattr(Scene, f)
                              for f in ("prescribe_deck", "heli_state", "apply_rotor"))
         self._kc, self._ctrl_adr = _kernels.TickConstants.of(scene)
+        # eq. 6.1's deck (the thesis's): its state computed in the same compiled call
+        self._sinusoid = deck if type(deck) is SinusoidDeck else None
         # MjData's arrays as views made once (each attribute read makes a new view; the
         # buffers never move)
         d = self._data = scene.data
@@ -317,6 +324,19 @@ class Simulation:
         mujoco.mj_forward(sc.model, sc.data)
 
     # -- one control tick ----------------------------------------------------------------
+    def _deck_tick_in(self, t: float) -> tuple[DeckState, np.ndarray]:
+        """`deck.state(t)` and `_tick_in` on it: for eq. 6.1's deck (`SinusoidDeck`) and the
+        compiled path, the deck's rows, its prescription and the state in one compiled call
+        (`_kernels.sinusoid_deck_and_state`, the same operations)."""
+        deck = self.deck
+        if deck is self._sinusoid and self._compiled:
+            P, x = np.empty((6, 3)), np.empty(12)
+            _kernels.sinusoid_deck_and_state(t, deck._eq61, P, self._qpos, self._qvel,
+                                             self._xfrc, self._kc, x)
+            return rows_state(t, P), x
+        ds = deck.state(t)
+        return ds, self._tick_in(ds)
+
     def _tick_in(self, ds: DeckState) -> np.ndarray:
         """`Scene.prescribe_deck(ds)` then `Scene.heli_state()`, in one compiled call."""
         sc = self.scene
@@ -382,45 +402,32 @@ class Simulation:
         tick's record when one was built (a sink was due, an Observer listens, or something
         happened while sinks listen), else None; `tick_t`, `tick_x` and `tick_events` are
         always set."""
-        sc = self.scene
-        d = sc.data
         n = self.control_every if nstep is None else int(nstep)
-        t = float(d.time)
-        ds = self.deck.state(t)
-        x = self._tick_in(ds)  # deck pose and velocity at the tick, feed-forward, state
-        if self.perception is None:  # the truth: skids in contact at the last physics step
+        t = float(self._data.time)
+        ds, x = self._deck_tick_in(t)  # deck pose and velocity at the tick, feed-forward, state
+        perception = self.perception
+        if perception is None:  # the truth: skids in contact at the last physics step
             obs = Observation.perfect(t, x, ds, self._skids_loaded())
         else:
-            obs = self.perception.perceive(self, t, x, ds)
+            obs = perception.perceive(self, t, x, ds)
         self.tick_obs = obs
         self.tick_x_pilot = obs.x
-        u = self.pilot.command(obs)
+        pilot = self.pilot
+        u = pilot.command(obs)
         if self.air is None:
             self._tick_out(u)
-        rep = self.pilot.report()
+        rep = pilot.report()
         if rep is not None:
             self._take_report(rep)
-        lock = None if self._harpoon is None else self._deck_lock(t, x, ds)
-        if self.air is not None:  # actuators, rotor in moving air, ground effect, drag
-            u_cmd = _ZERO4 if u is None else np.asarray(u, dtype=float)
-            gust = None if self.wind is None else np.asarray(self.wind.velocity(t), dtype=float)
-            u_rotor, drag = self.air.tick(t, x, u, ds, gust)
-            self._tick_out(u_rotor)
-            self.u = u_cmd  # the pilot's command (the rotor's is the actuators')
-            sc.apply_external_force(drag if lock is None else drag + lock)
-            wind = self.air.last_air_cg
-        elif self.wind is None:
-            wind = _ZERO3
-            if lock is not None:
-                sc.apply_external_force(lock)
-        else:  # drag held over the tick (eq. 2.24)
-            wind = np.asarray(self.wind.velocity(t), dtype=float)
-            drag = drag_force(sc.params, x[VEL], wind)
-            sc.apply_external_force(drag if lock is None else drag + lock)
+        if self.air is None and self.wind is None and self._harpoon is None:
+            wind = _ZERO3  # the thesis: no air, drag or deck lock
+        else:
+            wind = self._tick_forces(t, x, ds, u)
         self.tick_t, self.tick_x = t, x
         listen = bool(self.sinks) or bool(self._rec_obs)
         poses = None
         if listen:
+            sc, d = self.scene, self._data
             hq = d.qpos[sc.heli_qadr:sc.heli_qadr + 7].copy()
             dq = d.qpos[sc.deck_qadr:sc.deck_qadr + 7].copy()
             poses = (hq[0:3], hq[3:7], dq[0:3], dq[3:7])
@@ -430,12 +437,14 @@ class Simulation:
         steps = listen and (bool(self._rec_obs) or bool(self._pending_events)
                             or self._plan is not None or self.pilot.phase != self._last_phase
                             or self._any_sink_due(t))
+        keep = steps  # with records due, the tick's start is kept for any observer
         if not steps:
-            for need in self._needs:
+            for i, need in enumerate(self._needs):
                 if need is None or need(self, n):
                     steps = True
+                    keep = self._may_replay(i, n)
                     break
-        self._advance(n, steps, t)
+        self._advance(n, steps, t, keep)
         self.k += n
         blk = self._block
         for ob in self._block_obs:
@@ -459,28 +468,67 @@ class Simulation:
             self._deliver(rec, special or bool(rec.events))
         return rec
 
-    def _advance(self, n: int, steps: bool = True, t0: float | None = None) -> None:
+    def _may_replay(self, first: int, n: int) -> bool:
+        """Whether a block observer that needs this tick's steps may replay it: the first
+        that needs them (index `first`) or any after it (`BlockObserver.may_replay`)."""
+        needs, replays = self._needs, self._replays
+        for i in range(first, len(needs)):
+            if i > first and needs[i] is not None and not needs[i](self, n):
+                continue
+            r = replays[i]
+            if r is None or r(self):
+                return True
+        return False
+
+    def _tick_forces(self, t: float, x: np.ndarray, ds: DeckState, u) -> np.ndarray:
+        """The tick's forces besides the pilot's rotor inputs: the deck lock's pull
+        (`_deck_lock`), then the air loop's actuators, rotor and drag (`self.air`), or the
+        wind's drag held over the tick (eq. 2.24). Returns the wind at the helicopter (NED)."""
+        sc = self.scene
+        lock = None if self._harpoon is None else self._deck_lock(t, x, ds)
+        if self.air is not None:  # actuators, rotor in moving air, ground effect, drag
+            u_cmd = _ZERO4 if u is None else np.asarray(u, dtype=float)
+            gust = None if self.wind is None else np.asarray(self.wind.velocity(t), dtype=float)
+            u_rotor, drag = self.air.tick(t, x, u, ds, gust)
+            self._tick_out(u_rotor)
+            self.u = u_cmd  # the pilot's command (the rotor's is the actuators')
+            sc.apply_external_force(drag if lock is None else drag + lock)
+            return self.air.last_air_cg
+        if self.wind is None:
+            if lock is not None:
+                sc.apply_external_force(lock)
+            return _ZERO3
+        wind = np.asarray(self.wind.velocity(t), dtype=float)
+        drag = drag_force(sc.params, x[VEL], wind)
+        sc.apply_external_force(drag if lock is None else drag + lock)
+        return wind
+
+    def _advance(self, n: int, steps: bool = True, t0: float | None = None,
+                 keep: bool = True) -> None:
         """n physics steps with the inputs now in MjData: one `mj_step` call each, keeping
         every step's sensors for the block observers (`stepwise` False: one `mujoco.rollout`
         call, the same bits), or (`steps` False: no observer needs them) one
-        `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it."""
+        `mj_step(nstep=n)`. `t0`: MjData's time now, if the caller has read it. `keep`
+        False: no observer replays this tick, its start state is not kept (stepwise)."""
         sc = self.scene
         m, d = sc.model, sc.data
         if t0 is None:
             t0 = float(d.time)
         if self._sd is None or n < 1 or not steps:
+            self._kept = False
             if n > 0:
-                mujoco.mj_step(m, d, nstep=n)
+                mujoco.mj_step(m, d, n)  # nstep positional: the binding parses it faster
             blk = self._block = self._no_rows
             blk.t0 = t0
             return
         if n > self._sd.shape[1]:
             self._ctrl = np.empty((1, n, self._cvec.size))
             self._sd = np.empty((1, n, m.nsensordata))
-        # the tick's start, for `replay_to`
-        mujoco.mj_getState(m, d, self._state0[0], _FULL)
-        np.copyto(self._warm0[0], self._warm_now)
-        mujoco.mj_getState(m, d, self._cvec, _CONTROL_SPEC)
+        self._kept = keep or not self.stepwise
+        if self._kept:  # the tick's start, for `replay_to` (and the rollout's start)
+            mujoco.mj_getState(m, d, self._state0[0], _FULL)
+            np.copyto(self._warm0[0], self._warm_now)
+            mujoco.mj_getState(m, d, self._cvec, _CONTROL_SPEC)
         full = n == self._sd.shape[1]
         sd = self._sd if full else self._sd[:, :n]
         if self.stepwise:
@@ -513,7 +561,13 @@ class Simulation:
         """Re-run the last tick from its start up to and through its step j, leaving MjData
         as the per-step loop `mj_step1 -> mj_step2` would (contacts, forces and velocities of
         step j; `Scene.heli_deck_contacts` and `point_velocity_ned` are valid). Returns (t, x,
-        deck) of step j (the state before it). Call `restore_tick_end` afterwards."""
+        deck) of step j (the state before it). Call `restore_tick_end` afterwards. A
+        SimulationError if the last tick's start was not kept (its steps not watched, or every
+        observer that watched them said it would not replay: `BlockObserver.may_replay`)."""
+        if not self._kept:
+            raise SimulationError(
+                "replay_to: the last tick's start state was not kept (no block observer that "
+                "needed its steps said it may replay: BlockObserver.may_replay)")
         sc = self.scene
         m, d = sc.model, sc.data
         mujoco.mj_getState(m, d, self._end_state, _FULL)

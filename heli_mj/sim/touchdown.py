@@ -197,6 +197,11 @@ class TouchdownJudge:
                                        self._clear_margin_a, sim.tick_x, ds.velocity,
                                        ds.euler_rate, _HELI_REACH, _DECK_REACH, n, self._dt)
 
+    def may_replay(self, sim) -> bool:
+        """The judge replays a tick (`sim.replay_to`) only to measure the first contact and
+        the touchdown: never once it has touched down."""
+        return self.t_touchdown is None
+
     def needs_steps_reference(self, sim, n: int) -> bool:
         """`needs_steps` before the first contact as plain Python (the readable form of the
         compiled `sim._kernels.may_reach_deck`; a test pins both)."""
@@ -271,21 +276,23 @@ class TouchdownJudge:
         _watch_steps(blk.sensordata, m, blk.t0, blk.dt, self.t_first_contact, found, tail,
                      normal, quat, fp, gear, self._r0_deck, self._wconst, self.tail_strike,
                      self.tipped_over, self.slide, self._wnz, out)
-        if out[_W_RARE]:
+        o = out.tolist()  # floats: one conversion, not one per figure
+        if o[_W_RARE]:
             return False
-        self.normal_force = float(out[_W_F_LAST])
-        self.max_normal_force = max(self.max_normal_force, float(out[_W_F_MAX]))
+        self.normal_force = o[_W_F_LAST]
+        self.max_normal_force = max(self.max_normal_force, o[_W_F_MAX])
         if len(gear):
-            self.max_gear_deflection = max(self.max_gear_deflection, float(out[_W_GEAR]))
-        # tilt off N_pf from its cosine, clipped in the kernel (see `_watch`)
-        tilt = np.degrees(np.arccos(self._wnz[:m]))
-        self.max_tilt_deg = max(self.max_tilt_deg, float(tilt.max()))
-        self.slide_distance = max(self.slide_distance, float(out[_W_SLIDE]))
-        n_w = int(out[_W_N_WINDOW])
+            self.max_gear_deflection = max(self.max_gear_deflection, o[_W_GEAR])
+        # tilt off N_pf from its cosine, clipped in the kernel (see `_watch`); the largest in
+        # degrees (x * 180 / pi is monotone: the largest angle's is the largest in degrees)
+        tilt = math.degrees(float(_max(_arccos(self._wnz[:m]))))
+        self.max_tilt_deg = max(self.max_tilt_deg, tilt)
+        self.slide_distance = max(self.slide_distance, o[_W_SLIDE])
+        n_w = int(o[_W_N_WINDOW])
         if n_w:
-            self._f_sum += float(out[_W_F_WINDOW])
+            self._f_sum += o[_W_F_WINDOW]
             self._f_n += n_w
-        self._t_last_contact = float(out[_W_T_LAST])
+        self._t_last_contact = o[_W_T_LAST]
         self._airborne = False
         return True
 
@@ -489,6 +496,7 @@ class TouchdownJudge:
 
 
 # `_watch_steps`'s results
+_arccos, _max = np.arccos, np.maximum.reduce  # `ndarray.max` less its Python wrapper
 _W_RARE, _W_F_LAST, _W_F_MAX, _W_GEAR, _W_SLIDE, _W_F_WINDOW, _W_N_WINDOW, _W_T_LAST = range(8)
 _W_N = 8
 _PW_BLOCK = 128  # numpy's pairwise-summation block
