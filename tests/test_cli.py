@@ -34,3 +34,33 @@ def test_cli_trim_and_analyze_json():
     a = json.loads(_run_cli("analyze", "--json").stdout)
     assert a["attitude_ctrb_rank"] == 6
     assert np.array(a["A"]).shape == (12, 12) and np.array(a["B"]).shape == (12, 4)
+
+
+def test_an_interrupt_surfacing_through_compiled_code_is_an_interrupt(monkeypatch, capsys):
+    """A Ctrl-C whose handler raises while a numba kernel returns surfaces as a SystemError
+    caused by the handler's exception: the command still ends as interrupted (one line, exit
+    130), not as an internal error."""
+    import signal
+
+    from heli_mj.cli import main as cli_main
+    from heli_mj.cli.main import Interrupted
+
+    def kernel_interrupted(args):
+        try:
+            raise Interrupted(signal.SIGINT)
+        except Interrupted as e:
+            raise SystemError("CPUDispatcher(f) returned a result with an exception set") from e
+
+    def nothing_behind(args):
+        raise SystemError("a SystemError of its own")
+
+    parser = cli_main.build_parser()
+    args = parser.parse_args(["trim"])
+    for func, code, word in ((kernel_interrupted, 130, "interrupted by SIGINT"),
+                             (nothing_behind, 1, "internal error")):
+        args.func = func
+        monkeypatch.setattr(cli_main, "build_parser",
+                            lambda a=args: type("P", (), {"parse_args": lambda self, v: a})())
+        assert cli_main.main(["trim"]) == code
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and word in err, err

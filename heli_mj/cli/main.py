@@ -97,21 +97,17 @@ def _main(argv: list[str] | None) -> int:
 
             pin_blas_threads()  # small matrices: one BLAS thread, as in campaign workers
         return int(args.func(args) or 0)
-    except Interrupted as e:
-        note = outputs.note() if outputs is not None else ""
-        print(f"heli-mj: interrupted by {signal.Signals(e.signum).name}"
-              + (f"; {note}" if note else ""), file=sys.stderr)
-        return 128 + e.signum
-    except KeyboardInterrupt:  # raised by someone else's handler: treat as SIGINT
-        note = outputs.note() if outputs is not None else ""
-        print("heli-mj: interrupted" + (f"; {note}" if note else ""), file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # ours (Interrupted) or someone else's handler's: SIGINT
+        return _interrupted(outputs, e)
     except SystemExit as e:  # argparse: --help, --version, a bad option (already one line)
         return int(e.code or 0) if isinstance(e.code, int) else (0 if e.code is None else 2)
     except BrokenPipeError:  # stdout closed early (e.g. `| head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except Exception as e:
+        ki = _interrupt_behind(e)
+        if ki is not None:
+            return _interrupted(outputs, ki)
         from heli_mj import HeliMjError, SinkError
 
         if isinstance(e, SinkError) and e.result is not None:
@@ -126,6 +122,28 @@ def _main(argv: list[str] | None) -> int:
             raise
         _error(f"internal error: {type(e).__name__}: {e} (HELI_MJ_DEBUG=1 for the traceback)")
         return 1
+
+
+def _interrupted(outputs, e: KeyboardInterrupt) -> int:
+    """The one line of an interrupted run (what became of its files) and its exit code."""
+    note = outputs.note() if outputs is not None else ""
+    signum = getattr(e, "signum", signal.SIGINT)
+    print(f"heli-mj: interrupted by {signal.Signals(signum).name}"
+          + (f"; {note}" if note else ""), file=sys.stderr)
+    return 128 + signum
+
+
+def _interrupt_behind(e: BaseException) -> KeyboardInterrupt | None:
+    """The signal's exception behind e, if e was caused by one: a signal handler that raises
+    while compiled code (a numba kernel) is returning makes Python raise a SystemError ("...
+    returned a result with an exception set") from the handler's exception."""
+    seen: set[int] = set()
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
 
 
 def _not_saved(args, e) -> int:
