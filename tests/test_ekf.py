@@ -298,6 +298,47 @@ def test_delayed_gnss_compensated_equals_undelayed():
     assert pos_rms[2] > 1.25 * pos_rms[0], pos_rms  # measured: 2.0 cm vs 2.8 cm
 
 
+class _Stopped(Ekf):
+    """No reading but the IMU's valid after `T_STOP` (so two filters get the same set)."""
+
+    def step(self, t, measurements=()):
+        return super().step(t, [m for m in measurements
+                                if m.kind == "imu" or m.t_valid <= T_STOP])
+
+
+class _InOrder(_Stopped):
+    """Every reading but the IMU's handed over 100 ms after its time of validity: they
+    arrive in their order of validity (no older reading after a newer one)."""
+
+    def step(self, t, measurements=()):
+        held = getattr(self, "_held", [])
+        held += [m for m in measurements if m.kind != "imu" and m.t_valid <= T_STOP]
+        due = [m for m in held if m.t_valid + 0.1 <= t + 1e-9]
+        self._held = [m for m in held if m.t_valid + 0.1 > t + 1e-9]
+        return Ekf.step(self, t, [m for m in measurements if m.kind == "imu"] + due)
+
+
+T_STOP = 2.0
+
+
+def test_a_late_reading_keeps_the_corrections_fused_after_its_time():
+    """GNSS 100 ms late among altimeter readings 20 ms late: the GNSS reading rewinds the
+    filter over steps the altimeter has already corrected; re-propagated, those steps are
+    corrected again, so the estimate is the one of the same readings arriving in order."""
+    cfg = EkfConfig.matched(IMU)
+    gnss = GnssConfig(latency_s=0.1)
+    runs = []
+    for cls in (_Stopped, _InOrder):
+        sensors = sensor_suite(2, imu=IMU, kinds=("imu", "gnss", "altimeter"), gnss=gnss)
+        ekf = _start(cfg, 2, cls)
+        runs.append((fly(FLIGHT, DECK, sensors, ekf, T_STOP + 0.15)["est"][-1], ekf))
+    (late, ekf_late), (in_order, ekf_in_order) = runs
+    assert ekf_late.stats["altimeter"] == ekf_in_order.stats["altimeter"]
+    assert ekf_late.stats["altimeter"]["fused"] > 50
+    np.testing.assert_allclose(late.x, in_order.x, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(late.P_error, in_order.P_error, rtol=0, atol=1e-12)
+
+
 def test_losing_vision_and_rtk_for_2_s_degrades_but_does_not_diverge():
     cfg = EkfConfig.matched(IMU)
     gap = DropoutConfig(windows=((5.0, 7.0),))

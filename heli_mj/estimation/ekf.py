@@ -296,12 +296,15 @@ class _MovedDeck:
 
 
 class _Step:
-    """One kept filter step: the state at t and the IMU increments that led to it."""
+    """One kept filter step: the state at t, the IMU increments that led to it and the
+    measurements processed at it (`ms`, in order of time of validity: a re-propagation of the
+    step processes them again)."""
 
-    __slots__ = ("t", "x", "P", "dth", "dv", "dt")
+    __slots__ = ("t", "x", "P", "dth", "dv", "dt", "ms")
 
     def __init__(self, t, x, P, dth, dv, dt):
         self.t, self.x, self.P, self.dth, self.dv, self.dt = t, x, P, dth, dv, dt
+        self.ms: list[Measurement] = []
 
 
 class Ekf:
@@ -568,8 +571,10 @@ class Ekf:
         # the reference's uncertainty folded into the measurement noise: J_deck C J_deck^T
         return y, H, m.covariance + Jd @ Cd @ Jd.T
 
-    def _update(self, s: _Step, m: Measurement) -> None:
-        st = self.stats[m.kind]
+    def _update(self, s: _Step, m: Measurement, first: bool = True) -> None:
+        """Correct step s with measurement m; `first`: its first processing (counted in
+        `stats` and `last_nis`; a replay after a re-propagation is not counted again)."""
+        st = self.stats[m.kind] if first else Counter()
         self._vision_rm = None
         model = self._model(s.x, s, m)
         if model is None:
@@ -581,7 +586,8 @@ class Ekf:
         Sinv = _inv(H @ PHt + Rn)
         Sy = Sinv @ y
         d2 = float(y @ Sy)  # normalised innovation squared
-        self.last_nis[m.kind] = d2
+        if first:
+            self.last_nis[m.kind] = d2
         if d2 > self._gates[len(y)]:
             st["rejected"] += 1
             return
@@ -628,13 +634,31 @@ class Ekf:
             by_step.setdefault(j, []).append(m)
         j0 = min(by_step)
         steps = self._steps
+        # a measurement older than the newest step (its latency) corrects the step at its time
+        # of validity; every later step is propagated again from it, and the measurements
+        # processed at those steps before are processed again, in their order of time of
+        # validity with the new ones: the result is that of the measurements arriving in order
+        # (without the replay, a re-propagation dropped them: in the default realistic
+        # landing, 509 of its 707 altimeter corrections, overwritten by the RTK, GNSS and
+        # heading readings' 100 ms latency)
         for j in range(j0, len(steps)):
             s = steps[j]
+            new = by_step.get(j, ())
             if j > j0:  # re-propagate from the corrected step before
                 prev = steps[j - 1]
                 s.x, s.P = self._propagate(prev.x, prev.P, s.dth, s.dv, s.dt)
-            for m in by_step.get(j, ()):
+                if s.ms:
+                    todo = sorted([(m, False) for m in s.ms] + [(m, True) for m in new],
+                                  key=lambda e: e[0].t_valid)
+                    for m, first in todo:
+                        self._update(s, m, first)
+                    if new:
+                        s.ms = [m for m, _ in todo]
+                    continue
+            for m in new:
                 self._update(s, m)
+            if new:
+                s.ms = sorted(s.ms + list(new), key=lambda m: m.t_valid) if s.ms else list(new)
 
     # ---- the interface ----------------------------------------------------------------
     def step(self, t: float, measurements: list[Measurement] = ()) -> Estimate:
