@@ -157,22 +157,21 @@ def _frigate_row_94():
     return cfg, deck, wind
 
 
-def test_a_graze_below_the_switch_threshold_is_pressed_down_not_bounced():
+def test_row_94s_graze_is_gone_with_the_filter_keeping_its_altimeter_corrections():
+    """Row 94 grazed with the filter that dropped the corrections a late reading's
+    re-propagation overwrote: without the let-down, the pad tracking and the reference's
+    shift (the old pilot) its right skid's corner touched 0.2 s past t_m under the switches'
+    5 N and left the deck three times (3 bounces, unsafe). With those corrections kept
+    (`Ekf._fuse_steps`) the old pilot lands it safe without a bounce (measured: v_norm 0.114
+    m/s, s_e 2.2 cm, first contact 0.17 s past t_m), and so does today's pilot (the let-down
+    on: 0.243 m/s, 3.5 cm; its mechanism: `test_let_down_sinks_the_collective_past_t_m_...`
+    above)."""
     from heli_mj.missions.landing import land
 
     cfg, deck, wind = _frigate_row_94()
-    # without the let-down (nor the pad tracking, nor the reference's shift at a replan: the
-    # old pilot): the right skid's corner touches 0.2 s past t_m with under 5 N (the
-    # switches' threshold), the rotor keeps hovering it there while the deck falls away, and
-    # it leaves the deck three times for more than 50 ms (measured: 3 bounces)
     off = dataclasses.replace(cfg, replan_shift=False, prediction=dataclasses.replace(
         cfg.prediction, let_down_rate=0.0, pad_track_s=0.0))
-    r0 = land(off, deck=deck, wind=wind)
-    assert r0["touched_down"] and r0["success"] and r0["bounces"] >= 1 and not r0["safe"], r0
-    assert r0["t_first_contact"] > r0["t_m"]
-    # with it: the skid is pressed on until the switches report weight (measured: safe,
-    # v_norm 0.224 m/s, s_e 3.5 cm, no bounce; 0.151 m/s and 2.1 cm before the reference's
-    # shift at a replan; the first contact 0.49 s after t_m)
-    r = land(cfg, deck=deck, wind=wind)
-    assert r["safe"] and r["bounces"] == 0, r
-    assert r["v_norm"] < 0.25 and r["s_e"] < 0.05, r
+    for c in (off, cfg):
+        r = land(c, deck=deck, wind=wind)
+        assert r["touched_down"] and r["safe"] and r["bounces"] == 0, r
+        assert r["t_first_contact"] > r["t_m"] and r["v_norm"] < 0.3 and r["s_e"] < 0.05, r
