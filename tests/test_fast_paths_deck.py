@@ -245,3 +245,19 @@ def test_prediction_states_of_other_dtypes_keep_them():
     s = planned_deck_state(fc, 1.0)
     assert s.acceleration.dtype == ints.dtype
     np.testing.assert_array_equal(s.position, [6.0, 7.0, 8.0])
+
+
+def test_both_pairwise_sum_kernels_are_numpys_sum_bit_for_bit():
+    """The deck bins' and the judge's copies of the pairwise-sum kernel (one per file, for
+    numba's per-file cache) each give numpy's `add.reduce` bits, for every n up to 128."""
+    import numpy as np
+
+    from heli_mj.estimation.deck.base import _pairwise_sum as deck_sum
+    from heli_mj.sim.touchdown import _pairwise_sum as judge_sum
+
+    rng = np.random.default_rng(5)
+    for n in range(129):
+        a = rng.standard_normal(n) * 10.0 ** rng.uniform(-3, 3, n)
+        want = np.add.reduce(a) if n else 0.0
+        for f in (deck_sum, judge_sum):
+            assert f(a, n) == want, (f, n)

@@ -361,7 +361,10 @@ _PW_BLOCKSIZE = 128  # numpy's pairwise summation's block
 @njit(cache=True)
 def _pairwise_sum(a, n):
     """numpy's sum of the n <= `_PW_BLOCKSIZE` floats a[:n] (its `pairwise_sum` within one
-    block: in order below 8, else eight accumulators, then the rest in order)."""
+    block: in order below 8, else eight accumulators, then the rest in order). The same
+    kernel as `heli_mj.sim.touchdown._pairwise_sum`, kept in this file on purpose: numba's
+    cache of `_bin_summary` is invalidated by changes to this file only, not to a kernel it
+    calls from another (a test pins both copies to numpy's sum)."""
     if n < 8:
         res = 0.0
         for i in range(n):
