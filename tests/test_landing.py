@@ -91,7 +91,9 @@ def test_cli_land_interrupted_leaves_readable_outputs(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     mcap_path = tmp_path / "landing.mcap"
     t0 = time.time()
-    while time.time() - t0 < 60 and (not mcap_path.exists() or mcap_path.stat().st_size < 20000):
+    # (a long bound: on a loaded machine the start-up alone took over 60 s; the wait ends as
+    # soon as the log has its first records)
+    while time.time() - t0 < 300 and (not mcap_path.exists() or mcap_path.stat().st_size < 20000):
         time.sleep(0.2)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)

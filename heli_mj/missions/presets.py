@@ -67,6 +67,8 @@ REALISTIC_PREDICTOR = "ar"  # the deck predictor of the realistic presets (measu
 # deck beyond about 1.05 x its amplitudes, which tilts past 30 deg, a helicopter at flat pitch
 # slides; in the wind over a tilted deck a rotor at flat pitch still lifts)
 HOLD_DOWN = 30.0  # N, within the realistic collective's negative pitch (model.actuators)
+# (the planner's time-to-go funnel stays the landing's 0.1 m/s: 0.15 made the sweep 14 / 14 at
+# seeds 0-7 but the frigate's 500-row campaign 472 safe against 477, README "Sensing")
 REALISTIC_LANDING = {"planner": "receding", "max_time": 300.0, "max_wait_s": 240.0,
                      "hold_down": HOLD_DOWN, "replan_shift": True}
 # the realistic presets' deck prediction: `ar`, and the landing moment chosen under the deck
