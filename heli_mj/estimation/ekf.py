@@ -62,7 +62,6 @@ import bisect
 import math
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -77,6 +76,7 @@ from heli_mj.sensing.base import GAUSS_MARKOV_ALLAN_PEAK, DeckPose, Measurement
 from heli_mj.sensing.gnss import GnssConfig, RtkConfig, ship_antenna_position, wrap_angle
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_pose_and_point
+from heli_mj.world.deck import computed_once
 
 _new = object.__new__
 PX4_FILTER_PERIOD_S = 0.01  # EKF2's prediction period, the step its noise figures refer to
@@ -249,12 +249,12 @@ class Estimate:
     gyro_sample_var: float = 0.0  # white-noise variance of one gyro sample (rad/s)^2
     deck_error: np.ndarray | None = None  # the deck reference's estimated pad error (NED, m)
 
-    @cached_property
+    @computed_once  # functools.cached_property's, without its lock
     def R(self) -> np.ndarray:
         """Body FRD -> NED."""
         return _rot(self.quaternion)
 
-    @cached_property
+    @computed_once  # functools.cached_property's, without its lock
     def P(self) -> np.ndarray:
         """Covariance of x: Theta = Theta_est + Psi(Theta) dtheta (eq. 2.19, dtheta a body
         rotation) and omega = gyro - b_g, so it adds one gyro sample's white noise."""

@@ -46,7 +46,6 @@ import dataclasses
 import math
 import zlib
 from dataclasses import dataclass, field
-from functools import cached_property
 from types import MappingProxyType
 
 import numpy as np
@@ -68,7 +67,7 @@ from heli_mj.sensing.skids import SkidsConfig, WeightOnSkids
 from heli_mj.sensing.vision import TagCamera, VisionConfig
 from heli_mj.settings import check_settings, setting
 from heli_mj.sim.observation import Observation
-from heli_mj.world.deck import DeckState, deck_state
+from heli_mj.world.deck import DeckState, computed_once, deck_state
 
 SENSING_MODES = ("perfect", "realistic")
 SHIP_LINK = ShipLinkConfig()  # the ship's data link of a realistic flight (its defaults)
@@ -494,7 +493,7 @@ class _EstimatedObservation(Observation):
     is computed from the filter's error-state covariance) computed when first read (a pilot
     that never reads it costs the loop nothing for it)."""
 
-    @cached_property
+    @computed_once  # functools.cached_property's, without its lock
     def P(self) -> np.ndarray:  # noqa: D102 - Observation's field
         return self._estimate.P
 

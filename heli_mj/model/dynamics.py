@@ -14,9 +14,23 @@ from heli_mj.model.params import HeliParams
 from heli_mj.model.rotor import rotor_wrench
 from heli_mj.model.state import EUL, RATE, VEL
 
+_cos, _sin, _array, _ndarray = np.cos, np.sin, np.array, np.ndarray
+_F64 = np.dtype(np.float64)
+
 
 def rotation(euler: np.ndarray) -> np.ndarray:
-    """R = R_psi R_theta R_phi, body FRD -> NED (eq. 2.7-2.10), multiplied out."""
+    """R = R_psi R_theta R_phi, body FRD -> NED (eq. 2.7-2.10), multiplied out. For a float64
+    3-vector the cosines and sines in two calls (numpy's float64 cos and sin give an array the
+    bits they give each element) and the products in Python floats (the same IEEE double
+    operations, in the same order, as on numpy's float64 scalars)."""
+    if type(euler) is _ndarray and euler.dtype is _F64 and euler.shape == (3,):
+        cf, ct, cp = _cos(euler).tolist()
+        sf, st, sp = _sin(euler).tolist()
+        return _array([
+            [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+            [-st, ct * sf, ct * cf],
+        ])
     phi, theta, psi = euler
     cf, sf = np.cos(phi), np.sin(phi)
     ct, st = np.cos(theta), np.sin(theta)
@@ -58,7 +72,11 @@ def body_rates(phi: float, theta: float, dphi: float, dtheta: float, dpsi: float
 
 
 def psi_inverse(euler: np.ndarray) -> np.ndarray:
-    """Psi^-1 of eq. 2.18: omega = Psi^-1 Theta_dot."""
+    """Psi^-1 of eq. 2.18: omega = Psi^-1 Theta_dot (a float64 3-vector as in `rotation`)."""
+    if type(euler) is _ndarray and euler.dtype is _F64 and euler.shape == (3,):
+        cf, ct, _ = _cos(euler).tolist()
+        sf, st, _ = _sin(euler).tolist()
+        return _array([[1, 0, -st], [0, cf, sf * ct], [0, -sf, cf * ct]])
     phi, theta, _ = euler
     sp, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
     return np.array([[1, 0, -st], [0, cp, sp * ct], [0, -sp, cp * ct]])

@@ -17,6 +17,21 @@ from heli_mj._jit import njit
 from heli_mj.model.dynamics import body_rates, cross, rotation
 
 
+class computed_once(cached_property):  # noqa: N801 - a decorator, as functools' is
+    """`functools.cached_property` without its lock (the one RLock per property, shared by
+    every instance, that Python 3.12 dropped): the value computed at the first read and kept
+    in the instance's `__dict__`, which later reads find before the descriptor (it has no
+    `__set__`), so `__get__` is reached only for the first. The same value, computed the same
+    way; a cheaper first read for the states made at every control tick."""
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        val = self.func(instance)
+        instance.__dict__[self.attrname] = val
+        return val
+
+
 @dataclass(frozen=True)
 class DeckState:
     """Pose and motion of the landing-pad point and the deck plane, NED / Euler ZYX."""
@@ -29,11 +44,11 @@ class DeckState:
     acceleration: np.ndarray  # m/s^2
     euler_acc: np.ndarray  # rad/s^2
 
-    @cached_property
+    @computed_once
     def R(self) -> np.ndarray:
         return rotation(self.euler)
 
-    @cached_property
+    @computed_once
     def normal_up(self) -> np.ndarray:
         """N_pf = R(Theta_pf) (0, 0, -1): the deck normal pointing up (sec. 6.2.2), i.e. minus
         the third column of R, written out."""
@@ -42,17 +57,17 @@ class DeckState:
         cp, sp = math.cos(psi), math.sin(psi)
         return np.array([-(cp * st * cf + sp * sf), -(sp * st * cf - cp * sf), -ct * cf])
 
-    @cached_property
+    @computed_once
     def omega_body(self) -> np.ndarray:
         """Psi^-1(Theta) Theta_dot (eq. 2.18)."""
         phi, theta, _ = self.euler.tolist()
         return np.array(body_rates(phi, theta, *self.euler_rate.tolist()))
 
-    @cached_property
+    @computed_once
     def omega_world(self) -> np.ndarray:
         return self.R @ self.omega_body
 
-    @cached_property
+    @computed_once
     def alpha_world(self) -> np.ndarray:
         """Angular acceleration in NED: d/dt of sum(rate_i * e_i) for the ZYX axes."""
         phi, theta, psi = self.euler.tolist()
