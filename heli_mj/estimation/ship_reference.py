@@ -42,12 +42,30 @@ from heli_mj._jit import njit
 from heli_mj.errors import ConfigError
 from heli_mj.model.dynamics import psi_matrix
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckState, deck_state
+from heli_mj.world.deck import DeckState, rows_state
 
 try:  # np.einsum without its wrapper (np.einsum with optimize=False calls it as it is)
     from numpy._core._multiarray_umath import c_einsum as _einsum
 except ImportError:  # pragma: no cover - another numpy layout
     _einsum = np.einsum
+try:  # np.linalg.inv's ufunc, called as np.linalg.inv calls it for a float64 stack
+    from numpy.linalg import _umath_linalg
+    from numpy.linalg._linalg import _raise_linalgerror_singular
+except ImportError:  # pragma: no cover - another numpy layout
+    _umath_linalg = None
+
+
+def _inv_stack(N: np.ndarray) -> np.ndarray:
+    """np.linalg.inv(N) of a float64 (..., M, M) stack: its ufunc under its error state (a
+    singular matrix raises LinAlgError), without the wrapper's checks and conversions (the
+    result's bits are the ufunc's either way)."""
+    if _umath_linalg is None:  # pragma: no cover
+        return np.linalg.inv(N)
+    with np.errstate(call=_raise_linalgerror_singular, invalid="call", over="ignore",
+                     divide="ignore", under="ignore"):
+        return _umath_linalg.inv(N, signature="d->d")
+
+
 DEGREE = 2  # the local polynomial: pose, rate and acceleration at t (`_fit` is written for 2)
 _NP = DEGREE + 1
 
@@ -189,12 +207,12 @@ class ShipReference:
         bp, bv = Ap.T @ pose, Av.T @ rate  # (3, 6)
         # the weighted normal equations per degree of freedom: N (6, 3, 3), rhs (3, 6)
         N, rhs = _normal_equations(self._w_pose, w_rate, Gp, Gv, bp, bv)
-        cov = np.linalg.inv(N)  # the fit's covariance per degree of freedom
+        cov = _inv_stack(N)  # the fit's covariance per degree of freedom (np.linalg.inv)
         c = _einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
-        position, euler, velocity, euler_rate, acc, euler_acc, var = _fit_state(c, cov)
-        ds = deck_state(t=t, position=position, euler=euler, velocity=velocity,
-                        euler_rate=euler_rate, acceleration=acc, euler_acc=euler_acc)
-        out = (ds, var)
+        # the state's rows (position, Euler angles, their rates and accelerations) and the
+        # pose's variance
+        rows_out, var = _fit_state(c, cov)
+        out = (rows_state(t, rows_out), var)
         if len(self._cache) > 256:
             self._cache.clear()
         self._cache[key] = out
@@ -244,9 +262,9 @@ def _normal_equations(w_pose, w_rate, Gp, Gv, bp, bv):
 
 @njit(cache=True)
 def _fit_state(c, cov):
-    """The fitted state from the coefficients c (6, 3): position, Euler angles, their rates
-    (c0, c1 of the first and last three degrees of freedom), their accelerations (2 c2), and
-    the pose's variance cov[:, 0, 0]."""
+    """The fitted state from the coefficients c (6, 3), as the rows of a (6, 3) array:
+    position, Euler angles, their rates (c0, c1 of the first and last three degrees of
+    freedom), their accelerations (2 c2); and the pose's variance cov[:, 0, 0]."""
     out = np.empty((6, 3))
     for j in range(3):
         out[0, j] = c[j, 0]
@@ -258,4 +276,4 @@ def _fit_state(c, cov):
     var = np.empty(c.shape[0])
     for d in range(c.shape[0]):
         var[d] = cov[d, 0, 0]
-    return out[0], out[1], out[2], out[3], out[4], out[5], var
+    return out, var
