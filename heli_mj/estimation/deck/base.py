@@ -24,7 +24,7 @@ import numpy as np
 from heli_mj._jit import njit
 from heli_mj.errors import ConfigError, HeliMjError
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckState, deck_state
+from heli_mj.world.deck import DeckState, deck_state, rows_state
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 _F64 = np.dtype(np.float64)
@@ -99,8 +99,7 @@ class DeckPrediction:
                 euler_acc=_zero_nan(self.euler_acc[i]))
         r = _state_rows(int(i), self.position, self.euler, self.velocity, self.euler_rate,
                         self.acceleration, self.euler_acc)
-        return deck_state(t=float(self.times[i]), position=r[0], euler=r[1], velocity=r[2],
-                          euler_rate=r[3], acceleration=r[4], euler_acc=r[5])
+        return rows_state(float(self.times[i]), r)  # its rows, as deck_state(...) of them
 
     def states(self) -> list[DeckState]:
         return [self.state(i) for i in range(len(self))]
@@ -127,8 +126,12 @@ _F64_MAX = float(np.finfo(np.float64).max)
 
 
 def _all_f64(*arrays: np.ndarray) -> bool:
-    """Every array is a float64 numpy array (what the compiled row copies are for)."""
-    return all(type(a) is np.ndarray and a.dtype == _F64 for a in arrays)
+    """Every array is a float64 numpy array (what the compiled row copies are for; a loop,
+    not all() of a generator, whose per-call cost was most of it)."""
+    for a in arrays:
+        if type(a) is not np.ndarray or a.dtype != _F64:
+            return False
+    return True
 
 
 @njit(cache=True)
