@@ -67,6 +67,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
+from heli_mj._jit import inv_stack
 from heli_mj.errors import ConfigError
 from heli_mj.estimation import _kernels
 from heli_mj.model.dynamics import cross, psi_inverse, psi_matrix
@@ -99,6 +100,9 @@ def _skew(v) -> np.ndarray:
     return np.array([[0.0, -c, b], [c, 0.0, -a], [-b, a, 0.0]])
 
 
+_UNCOUNTED: Counter = Counter()  # a replayed update's counts, never read
+
+
 def _inv(S: np.ndarray) -> np.ndarray:
     """np.linalg.inv(S); a 1 x 1 S with a finite nonzero entry s as the array 1 / s, the
     bits LAPACK's solve of s x = 1 gives (without its per-call cost)."""
@@ -106,6 +110,9 @@ def _inv(S: np.ndarray) -> np.ndarray:
         s = float(S[0, 0])
         if s != 0.0 and math.isfinite(s):
             return np.array([[1.0 / s]])
+    if type(S) is np.ndarray and S.dtype == np.float64 and S.ndim == 2 \
+            and S.shape[0] == S.shape[1]:
+        return inv_stack(S)  # np.linalg.inv's ufunc as it calls it, without its wrapper
     return np.linalg.inv(S)
 
 
@@ -574,7 +581,7 @@ class Ekf:
     def _update(self, s: _Step, m: Measurement, first: bool = True) -> None:
         """Correct step s with measurement m; `first`: its first processing (counted in
         `stats` and `last_nis`; a replay after a re-propagation is not counted again)."""
-        st = self.stats[m.kind] if first else Counter()
+        st = self.stats[m.kind] if first else _UNCOUNTED  # a replay: counted once
         self._vision_rm = None
         model = self._model(s.x, s, m)
         if model is None:

@@ -38,7 +38,7 @@ from collections import deque
 
 import numpy as np
 
-from heli_mj._jit import njit
+from heli_mj._jit import inv_stack, njit
 from heli_mj.errors import ConfigError
 from heli_mj.model.dynamics import psi_matrix
 from heli_mj.sensing.ship_link import ShipLinkConfig, ShipLinkMessage
@@ -48,24 +48,6 @@ try:  # np.einsum without its wrapper (np.einsum with optimize=False calls it as
     from numpy._core._multiarray_umath import c_einsum as _einsum
 except ImportError:  # pragma: no cover - another numpy layout
     _einsum = np.einsum
-try:  # np.linalg.inv's ufunc, called as np.linalg.inv calls it for a float64 stack
-    from numpy.linalg import _umath_linalg
-    from numpy.linalg._linalg import _raise_linalgerror_singular
-except ImportError:  # pragma: no cover - another numpy layout
-    _umath_linalg = None
-
-
-def _inv_stack(N: np.ndarray) -> np.ndarray:
-    """np.linalg.inv(N) of a float64 (..., M, M) stack: its ufunc under its error state (a
-    singular matrix raises LinAlgError), without the wrapper's checks and conversions (the
-    result's bits are the ufunc's either way)."""
-    if _umath_linalg is None:  # pragma: no cover
-        return np.linalg.inv(N)
-    with np.errstate(call=_raise_linalgerror_singular, invalid="call", over="ignore",
-                     divide="ignore", under="ignore"):
-        return _umath_linalg.inv(N, signature="d->d")
-
-
 DEGREE = 2  # the local polynomial: pose, rate and acceleration at t (`_fit` is written for 2)
 _NP = DEGREE + 1
 
@@ -207,7 +189,7 @@ class ShipReference:
         bp, bv = Ap.T @ pose, Av.T @ rate  # (3, 6)
         # the weighted normal equations per degree of freedom: N (6, 3, 3), rhs (3, 6)
         N, rhs = _normal_equations(self._w_pose, w_rate, Gp, Gv, bp, bv)
-        cov = _inv_stack(N)  # the fit's covariance per degree of freedom (np.linalg.inv)
+        cov = inv_stack(N)  # the fit's covariance per degree of freedom (np.linalg.inv)
         c = _einsum("dij,jd->di", cov, rhs)  # (6, 3) coefficients
         # the state's rows (position, Euler angles, their rates and accelerations) and the
         # pose's variance
