@@ -936,3 +936,84 @@ def test_ekf_deck_reference_is_asked_once_per_fusion_and_afresh_outside_one():
     for _ in range(3):
         f._deck("vision", 2.0, b)
     assert Ref.calls == n + 1
+
+
+# -- rotation's float path, computed_once, inv_stack ------------------------------------------
+
+def _rotation_numpy_scalars(euler):
+    """`rotation` as first written: numpy's scalar cos and sin, numpy float64 products."""
+    phi, theta, psi = euler
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp_ = np.cos(psi), np.sin(psi)
+    return np.array([
+        [cp * ct, cp * st * sf - sp_ * cf, cp * st * cf + sp_ * sf],
+        [sp_ * ct, sp_ * st * sf + cp * cf, sp_ * st * cf - cp * sf],
+        [-st, ct * sf, ct * cf],
+    ])
+
+
+def test_rotation_and_psi_inverse_float_paths_are_the_numpy_scalar_forms():
+    """`rotation` and `psi_inverse` of a float64 3-vector (cos and sin in one array call each,
+    products in Python floats) give the bits of their numpy-scalar forms; other inputs (a
+    tuple, a float32 array, a view) take the numpy form."""
+    from heli_mj.model.dynamics import psi_inverse, rotation
+    rng = np.random.default_rng(11)
+    E = rng.uniform(-3.5, 3.5, (4000, 3))
+    E[:10] *= 1e-9
+    for e in E:
+        assert rotation(e).tobytes() == _rotation_numpy_scalars(e).tobytes()
+        phi, theta, _ = e
+        sp_, cp, st, ct = np.sin(phi), np.cos(phi), np.sin(theta), np.cos(theta)
+        ref = np.array([[1, 0, -st], [0, cp, sp_ * ct], [0, -sp_, cp * ct]])
+        assert psi_inverse(e).tobytes() == ref.tobytes()
+    x = rng.normal(size=12)
+    assert rotation(x[6:9]).tobytes() == _rotation_numpy_scalars(x[6:9]).tobytes()
+    e32 = E[5].astype(np.float32)
+    r32 = rotation(e32)
+    assert r32.dtype == np.float32
+    assert r32.tobytes() == _rotation_numpy_scalars(e32).tobytes()
+    assert rotation(tuple(E[3])).tobytes() == _rotation_numpy_scalars(tuple(E[3])).tobytes()
+
+
+def test_computed_once_is_a_cached_property():
+    """`computed_once` computes once, keeps the value in the instance's __dict__ (a frozen
+    dataclass's too) and is a `functools.cached_property` to anything that asks."""
+    import dataclasses
+    from functools import cached_property
+
+    from heli_mj.world.deck import DeckState, computed_once
+    calls = []
+
+    @dataclasses.dataclass(frozen=True)
+    class A:
+        x: float
+
+        @computed_once
+        def y(self):
+            calls.append(1)
+            return 2.0 * self.x
+
+    a = A(1.5)
+    assert a.y == 3.0 and a.y == 3.0 and calls == [1] and vars(a)["y"] == 3.0
+    assert isinstance(A.__dict__["y"], cached_property) and A.y is A.__dict__["y"]
+    assert isinstance(DeckState.__dict__["omega_world"], computed_once)
+
+
+def test_inv_stack_is_np_linalg_inv():
+    """`inv_stack` gives np.linalg.inv's bits for float64 stacks and single matrices and
+    raises its LinAlgError for a singular one; the EKF's `_inv` uses it."""
+    from heli_mj._jit import inv_stack
+    from heli_mj.estimation.ekf import _inv
+    rng = np.random.default_rng(5)
+    for shape in ((6, 3, 3), (3, 3), (6, 6)):
+        for _ in range(200):
+            A = rng.normal(size=shape)
+            S = A @ np.swapaxes(A, -1, -2) + 1e-3 * np.eye(shape[-1])
+            assert inv_stack(S).tobytes() == np.linalg.inv(S).tobytes()
+            if S.ndim == 2:
+                assert _inv(S).tobytes() == np.linalg.inv(S).tobytes()
+    with pytest.raises(np.linalg.LinAlgError):
+        inv_stack(np.zeros((2, 3, 3)))
+    with pytest.raises(np.linalg.LinAlgError):
+        _inv(np.zeros((3, 3)))
