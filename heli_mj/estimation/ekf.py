@@ -62,12 +62,12 @@ import bisect
 import math
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
+from heli_mj._jit import inv_stack
 from heli_mj.errors import ConfigError
 from heli_mj.estimation import _kernels
 from heli_mj.model.dynamics import cross, psi_inverse, psi_matrix
@@ -77,6 +77,7 @@ from heli_mj.sensing.base import GAUSS_MARKOV_ALLAN_PEAK, DeckPose, Measurement
 from heli_mj.sensing.gnss import GnssConfig, RtkConfig, ship_antenna_position, wrap_angle
 from heli_mj.sensing.imu import ImuConfig
 from heli_mj.sensing.vision import R_BODY_CAM, VisionConfig, tag_pose_and_point
+from heli_mj.world.deck import computed_once
 
 _new = object.__new__
 PX4_FILTER_PERIOD_S = 0.01  # EKF2's prediction period, the step its noise figures refer to
@@ -99,6 +100,9 @@ def _skew(v) -> np.ndarray:
     return np.array([[0.0, -c, b], [c, 0.0, -a], [-b, a, 0.0]])
 
 
+_UNCOUNTED: Counter = Counter()  # a replayed update's counts, never read
+
+
 def _inv(S: np.ndarray) -> np.ndarray:
     """np.linalg.inv(S); a 1 x 1 S with a finite nonzero entry s as the array 1 / s, the
     bits LAPACK's solve of s x = 1 gives (without its per-call cost)."""
@@ -106,6 +110,9 @@ def _inv(S: np.ndarray) -> np.ndarray:
         s = float(S[0, 0])
         if s != 0.0 and math.isfinite(s):
             return np.array([[1.0 / s]])
+    if type(S) is np.ndarray and S.dtype == np.float64 and S.ndim == 2 \
+            and S.shape[0] == S.shape[1]:
+        return inv_stack(S)  # np.linalg.inv's ufunc as it calls it, without its wrapper
     return np.linalg.inv(S)
 
 
@@ -249,12 +256,12 @@ class Estimate:
     gyro_sample_var: float = 0.0  # white-noise variance of one gyro sample (rad/s)^2
     deck_error: np.ndarray | None = None  # the deck reference's estimated pad error (NED, m)
 
-    @cached_property
+    @computed_once  # functools.cached_property's, without its lock
     def R(self) -> np.ndarray:
         """Body FRD -> NED."""
         return _rot(self.quaternion)
 
-    @cached_property
+    @computed_once  # functools.cached_property's, without its lock
     def P(self) -> np.ndarray:
         """Covariance of x: Theta = Theta_est + Psi(Theta) dtheta (eq. 2.19, dtheta a body
         rotation) and omega = gyro - b_g, so it adds one gyro sample's white noise."""
@@ -574,7 +581,7 @@ class Ekf:
     def _update(self, s: _Step, m: Measurement, first: bool = True) -> None:
         """Correct step s with measurement m; `first`: its first processing (counted in
         `stats` and `last_nis`; a replay after a re-propagation is not counted again)."""
-        st = self.stats[m.kind] if first else Counter()
+        st = self.stats[m.kind] if first else _UNCOUNTED  # a replay: counted once
         self._vision_rm = None
         model = self._model(s.x, s, m)
         if model is None:
