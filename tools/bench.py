@@ -4,6 +4,7 @@
 Every ratio is measured within this one run (the machines are shared and noisy).
   python tools/bench.py                 # all sections
   python tools/bench.py --sections loop landing profile
+  python tools/bench.py --sections floor     # the share with free Python: physics + QP solves only
   python tools/bench.py --sections predict   # deck predictors: update and predict costs
   python tools/bench.py --sections mcap      # MCAP: today's JSON writer vs the Foxglove SDK's
   python tools/bench.py --sections env       # the Gymnasium environment: env_steps_per_s
@@ -419,6 +420,57 @@ def _profile(land_cfg, prefix: str) -> dict:
     }
     out = {f"{prefix}_wall_s": wall, f"{prefix}_cpu_s": cpu}
     out.update({f"{prefix}_{k}_pct": 100.0 * v / wall for k, v in parts.items()})
+    return out
+
+
+def bench_floor(repeats: int = 3) -> dict:
+    """How high `landing_physics_share_realistic` could go if every line of Python in the
+    realistic landing cost nothing: the landing's time in compiled code it cannot skip, its
+    physics steps (`mujoco.mj_step`) and its QP solves (PIQP's `setup` and `solve`), timed as
+    cProfile's own time of those C calls (the profiler's cost is at the call boundaries, a
+    fraction of a microsecond a call), against the bench's bare steps for as many steps
+    (`_bare_seconds`, as in `bench_landing`). `floor_share_ceiling_realistic` = bare /
+    (physics + QP): the share with free Python; the thesis preset's the same way. Medians of
+    `repeats` profiled landings per preset."""
+    import cProfile
+    import pstats
+
+    from threadpoolctl import threadpool_limits
+
+    from heli_mj.missions.landing import land
+    from heli_mj.missions.presets import preset
+
+    out: dict = {}
+    for name in ("thesis", "realistic"):
+        cfg = preset(name)
+        land(cfg)  # warm caches
+        phys, qp, bare = [], [], []
+        for _ in range(repeats):
+            pr = cProfile.Profile()
+            with threadpool_limits(1):
+                pr.enable()
+                r = land(cfg)
+                pr.disable()
+            st = pstats.Stats(pr).stats
+            p_s = q_s = 0.0
+            nstep = nsolve = 0
+            for (_f, _ln, fn), (_cc, nc, tt, _ct, _cl) in st.items():
+                if "mj_step" in fn or ("rollout" in fn and fn.startswith("<built-in")):
+                    p_s += tt
+                    nstep += nc
+                elif "piqp" in fn and fn.endswith(".solve>"):
+                    q_s += tt
+                    nsolve += nc
+                elif "piqp" in fn and fn.endswith(".setup>"):
+                    q_s += tt
+            phys.append(p_s)
+            qp.append(q_s)
+            bare.append(_bare_seconds(int(round(r["t_end"] / 0.001))))
+        p_m, q_m, b_m = (float(np.median(v)) for v in (phys, qp, bare))
+        out.update({f"floor_physics_s_{name}": p_m, f"floor_qp_s_{name}": q_m,
+                    f"floor_bare_s_{name}": b_m, f"floor_mj_step_calls_{name}": nstep,
+                    f"floor_qp_calls_{name}": nsolve,
+                    f"floor_share_ceiling_{name}": b_m / (p_m + q_m)})
     return out
 
 
@@ -1098,7 +1150,7 @@ def bench_env(rounds: int = 3) -> dict:
             "env_overhead": land_rate / env_rate}
 
 
-SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing,
+SECTIONS = {"loop": bench_loop, "qp": bench_qp, "landing": bench_landing, "floor": bench_floor,
             "profile": bench_profile, "levers": bench_levers, "render": bench_render,
             "video": bench_video_landing, "campaign": bench_campaign, "ray": bench_ray_nodes,
             "predict": bench_predict, "sensing": bench_sensing, "mcap": bench_mcap_sdk,
