@@ -47,6 +47,11 @@ class ClearancePattern(NamedTuple):
     k: np.ndarray  # sample index of each row
     indices: np.ndarray  # CSC indices of G' (one column per row)
     indptr: np.ndarray
+    # G's own CSC arrays (what scipy's `.T.tocsc()` of G' gives: rows ascending in each
+    # column) and the order of G's entries in G''s data
+    g_order: np.ndarray
+    g_indices: np.ndarray
+    g_indptr: np.ndarray
 
 
 # ----------------------------------------------------------------------------------------
@@ -272,7 +277,18 @@ def clearance_pattern(m: int, geometric: bool, cfg: MPCConfig) -> ClearancePatte
     cols = np.array([0, 1, 2, 6, 7, 8]) if cfg.clearance_points is not None else np.arange(3)
     idx = (rows[:, None] * NX + cols[None, :]).ravel()
     indptr = np.arange(0, len(cols) * len(rows) + 1, len(cols))
-    return ClearancePattern(rows, idx.astype(np.int32), indptr.astype(np.int32))
+    # G = (G')' in CSC: entry e of G' is at row e // len(cols) of G, column idx[e]; ordered by
+    # column, then row (stable), as csr_tocsc of G' fills G's columns
+    r_of = np.repeat(np.arange(len(rows)), len(cols))
+    order = np.lexsort((r_of, idx))
+    g_indptr = np.concatenate([[0], np.cumsum(np.bincount(idx, minlength=n_vars(m)))])
+    return ClearancePattern(rows, idx.astype(np.int32), indptr.astype(np.int32), order,
+                            r_of[order].astype(np.int32), g_indptr.astype(np.int32))
+
+
+def n_vars(m: int) -> int:
+    """Length of the QP variable z for horizon m: (m+1) states and m inputs."""
+    return (m + 1) * NX + m * NU
 
 
 def nominal_attitude(
@@ -337,8 +353,10 @@ def deck_clearance(
         lhs0 = coef[:, :3] @ x_trim[POS] + coef[:, 3:] @ x_trim[EUL] + const
         rhs = -(bound - lhs0)
         data = (-np.hstack([coef[:, :3], coef[:, 3:] * sx[EUL]])).ravel()
-    G = sp.csc_matrix((data, pattern.indices, pattern.indptr),
-                      shape=(n, len(pattern.k))).T.tocsc()
+    # G' (one CSC column per row) transposed to CSC, in one step: the arrays of
+    # `sp.csc_matrix((data, pattern.indices, pattern.indptr), shape=(n, rows)).T.tocsc()`
+    G = sp.csc_matrix((data[pattern.g_order], pattern.g_indices, pattern.g_indptr),
+                      shape=(len(pattern.k), n))
     record = {"k": np.repeat(ks, len(rhs) // max(len(ks), 1)), "coef": coef,
               "const": const, "bound": bound}
     return Rows(G, rhs), record

@@ -16,7 +16,6 @@ from scipy.signal import butter
 
 from heli_mj._jit import njit
 from heli_mj.errors import PlanError
-from heli_mj.model import dynamics
 from heli_mj.model.state import EUL, POS, VEL
 from heli_mj.world.deck import DeckMotion
 
@@ -186,19 +185,27 @@ def _deck_tail(
     n_tail = len(t_tail)
     p_tail = np.empty((n_tail, 6))
     pd_tail = np.empty((n_tail, 6))
-    for i, tk in enumerate(t_tail):
-        ds = deck.state(float(tk))
-        sinking = sink_rate * (tk - t_end) < press_depth
-        depth = min(sink_rate * (tk - t_end), press_depth)
-        n_up = ds.normal_up
-        p_tail[i, :3] = ds.position + (skid_offset - depth) * n_up
-        pd_tail[i, :3] = (
-            ds.velocity
-            + (skid_offset - depth) * dynamics.cross(ds.omega_world, n_up)
-            - (sink_rate if sinking else 0.0) * n_up
-        )
-        p_tail[i, 3:] = ds.euler
-        pd_tail[i, 3:] = ds.euler_rate
+    if n_tail == 0:
+        return p_tail, pd_tail
+    # the states one by one (as the deck gives them); the arithmetic on all samples at once,
+    # elementwise: each sample's floats from the same IEEE operations in the same order as
+    # the per-sample form pos + (skid_offset - depth) n_up, vel + (skid_offset - depth)
+    # cross(omega_world, n_up) - (sink_rate if sinking else 0) n_up
+    states = [deck.state(float(tk)) for tk in t_tail]
+    n_up = np.array([ds.normal_up for ds in states])
+    om = np.array([ds.omega_world for ds in states])
+    sunk = sink_rate * (t_tail - t_end)
+    sinking = sunk < press_depth
+    lever = (skid_offset - np.minimum(sunk, press_depth))[:, None]
+    cr = np.empty((n_tail, 3))
+    cr[:, 0] = om[:, 1] * n_up[:, 2] - om[:, 2] * n_up[:, 1]
+    cr[:, 1] = om[:, 2] * n_up[:, 0] - om[:, 0] * n_up[:, 2]
+    cr[:, 2] = om[:, 0] * n_up[:, 1] - om[:, 1] * n_up[:, 0]
+    p_tail[:, :3] = np.array([ds.position for ds in states]) + lever * n_up
+    pd_tail[:, :3] = (np.array([ds.velocity for ds in states]) + lever * cr
+                      - np.where(sinking, sink_rate, 0.0)[:, None] * n_up)
+    p_tail[:, 3:] = [ds.euler for ds in states]
+    pd_tail[:, 3:] = [ds.euler_rate for ds in states]
     return p_tail, pd_tail
 
 
