@@ -172,21 +172,33 @@ def equality_matrix(model: DiscreteModel, m: int, sx: np.ndarray,
     Bh = model.Bd * su[None, :] / sx[:, None]
     nxv = (m + 1) * NX
     eye = np.arange(NX)
-    k = np.arange(m)
-    ia, ja = np.nonzero(Ah)
-    ib, jb = np.nonzero(Bh)
-    # x_0 rows; eq. 6.4 rows xi_{k+1} - Ah xi_k - Bh nu_k; eq. 6.13 rows
-    dyn_r = NX + NX * k[:, None]
-    rows = np.concatenate([
-        eye, (dyn_r + eye).ravel(), (dyn_r + ia).ravel(), (dyn_r + ib).ravel(),
-        NX + NX * m + eye])
-    cols = np.concatenate([
-        eye, (NX * (k[:, None] + 1) + eye).ravel(), (NX * k[:, None] + ja).ravel(),
-        (nxv + NU * k[:, None] + jb).ravel(), NX * m + eye])
-    vals = np.concatenate([
-        np.ones(NX), np.ones(m * NX), np.tile(-Ah[ia, ja], m), np.tile(-Bh[ib, jb], m),
-        np.ones(NX)])
-    return _csc(rows, cols, vals, ((m + 2) * NX, nxv + m * NU))
+    k = np.arange(m)[:, None]
+    # column by column, rows ascending (the canonical CSC order): the state column (k, j),
+    # k < m, holds row NX k + j (x_0's row for k = 0, else eq. 6.4's xi_k of step k - 1)
+    # = 1 and eq. 6.4's rows NX (k + 1) + i of step k = -Ah[i, j] (i over Ah's nonzeros in
+    # column j); (m, j) holds NX m + j = 1 and the eq. 6.13 row NX (m + 1) + j = 1; the input
+    # column (k, j) eq. 6.4's rows NX (k + 1) + i = -Bh[i, j]
+    ja, ia = np.nonzero(Ah.T)  # by column, then row
+    per_x = np.bincount(ja, minlength=NX) + 1
+    first = np.concatenate([[0], np.cumsum(per_x)[:-1]])
+    t_rows = np.empty(len(ia) + NX, dtype=np.int64)
+    t_vals = np.empty(len(ia) + NX)
+    rest = np.ones(len(t_rows), dtype=bool)
+    rest[first] = False
+    t_rows[first] = eye
+    t_vals[first] = 1.0
+    t_rows[rest] = NX + ia
+    t_vals[rest] = -Ah[ia, ja]
+    jb, ib = np.nonzero(Bh.T)
+    indices = np.concatenate([
+        (t_rows + NX * k).ravel(), np.stack([NX * m + eye, NX * (m + 1) + eye], axis=1).ravel(),
+        (NX + ib + NX * k).ravel()])
+    data = np.concatenate([np.tile(t_vals, m), np.ones(2 * NX), np.tile(-Bh[ib, jb], m)])
+    counts = np.concatenate([np.tile(per_x, m), np.full(NX, 2),
+                             np.tile(np.bincount(jb, minlength=NU), m)])
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    return sp.csc_matrix((data, indices.astype(np.int32), indptr.astype(np.int32)),
+                         shape=((m + 2) * NX, nxv + m * NU))
 
 
 def cost_hessian(m: int, cfg: MPCConfig, sx: np.ndarray, su: np.ndarray,
@@ -200,7 +212,11 @@ def cost_hessian(m: int, cfg: MPCConfig, sx: np.ndarray, su: np.ndarray,
     n = (m + 1) * NX + m * NU
     idx = np.arange(n)
     if not (q_rate > 0.0 and m > 1):
-        return _csc(idx, idx, pdiag, (n, n))
+        # diagonal: _csc(idx, idx, pdiag, (n, n))'s arrays, one entry per nonzero column
+        keep = pdiag != 0.0
+        indptr = np.concatenate([[0], np.cumsum(keep)])
+        return sp.csc_matrix((pdiag[keep], idx[keep].astype(np.int32),
+                              indptr.astype(np.int32)), shape=(n, n))
     # (D'D) kron diag(q_rate su^2), D the first difference: 1, 2, ..., 2, 1 on the diagonal
     # and -1 beside it; every entry doubled (1/2 z'Pz)
     qs = q_rate * su**2
