@@ -87,6 +87,21 @@ class PlanReference:
         object.__setattr__(self, "_dt", float(self.t[1] - self.t[0]))
         object.__setattr__(self, "_t0", float(self.t[0]))
 
+    @classmethod
+    def _of_table(cls, t: np.ndarray, table: np.ndarray) -> PlanReference:
+        """The reference whose interpolation table is `table` (N, 15), its five (N, 3)
+        fields views of the table's columns: the instance `cls(t, *those columns)` is (the
+        same values; its fields views of the one table instead of the table a copy of them),
+        without the copy `__post_init__` makes."""
+        ref = object.__new__(cls)
+        for name, value in (("t", t), ("position", table[:, 0:3]),
+                            ("velocity", table[:, 3:6]), ("acceleration", table[:, 6:9]),
+                            ("euler", table[:, 9:12]), ("euler_rate", table[:, 12:15]),
+                            ("_table", table), ("_dt", float(t[1] - t[0])),
+                            ("_t0", float(t[0]))):
+            object.__setattr__(ref, name, value)
+        return ref
+
     @property
     def grid(self) -> tuple[np.ndarray, float, float]:
         """(table, t0, dt): the (N, 15) rows `sample` interpolates (position, velocity,
@@ -136,6 +151,33 @@ def _sample_row(tab, t0, dt, t):
     for j in range(tab.shape[1]):
         out[j] = tab[i, j] * g + tab[i + 1, j] * f
     return out
+
+
+@njit(cache=True)
+def _reference_table(Xf, X_end, uin, u_end, b0, a2, a1):
+    """`plan_reference`'s (N, 15) table (position, velocity, acceleration, Euler angles, Euler
+    rates) from the filter states Xf (N - 1, 2, 6) and X_end (2, 6) and the inputs uin
+    (N - 1, 6) and u_end (6,): the columns of y and y' copied, and the acceleration
+    y'' = b0 u - a2 y - a1 y' with the IEEE operations and order of the array form
+    `b0 * uin - a2 * y - a1 * yd` (for the three position channels, the ones it keeps)."""
+    n = Xf.shape[0]
+    tab = np.empty((n + 1, 15))
+    for i in range(n):
+        for j in range(3):
+            y, yd = Xf[i, 0, j], Xf[i, 1, j]
+            tab[i, j] = y
+            tab[i, 3 + j] = yd
+            tab[i, 6 + j] = b0 * uin[i, j] - a2 * y - a1 * yd
+            tab[i, 9 + j] = Xf[i, 0, 3 + j]
+            tab[i, 12 + j] = Xf[i, 1, 3 + j]
+    for j in range(3):
+        y, yd = X_end[0, j], X_end[1, j]
+        tab[n, j] = y
+        tab[n, 3 + j] = yd
+        tab[n, 6 + j] = b0 * u_end[j] - a2 * y - a1 * yd
+        tab[n, 9 + j] = X_end[0, 3 + j]
+        tab[n, 12 + j] = X_end[1, 3 + j]
+    return tab
 
 
 @lru_cache(maxsize=8)
@@ -309,19 +351,17 @@ def plan_reference(
             # the old filter's input at t0 from its equation: u = (y'' + a2 y + a1 y') / b0
             u_old = (old[6:9] + a2 * old[0:3] + a1 * old[3:6]) / b0
             X[0, 0, :3] = old[0:3] + (p[0, :3] - u_old)
+    Phi_h, Gam_h = Phi[-1], Gam[-1]  # one segment's propagators (views, made once)
     for k in range(K):
-        X[k + 1] = Phi[-1] @ X[k] + Gam[-1] @ w[k]
+        X[k + 1] = Phi_h @ X[k] + Gam_h @ w[k]
     Xf = (np.matmul(Phi[None, :-1], X[:-1, None]) + np.matmul(Gam[None, :-1], w[:, None]))
     Xf = Xf.reshape(K * steps, 2, 6)
-    Xf = np.concatenate([Xf, X[-1:]], axis=0)
     s_pow = (dt * np.arange(steps))[:, None] ** np.arange(4)[None, :]  # (steps, 4)
     uin = np.matmul(s_pow[None], c).reshape(K * steps, 6)
-    uin = np.vstack([uin, p[-1:]])
-    y, yd = Xf[:, 0], Xf[:, 1]
-    ydd = b0 * uin - a2 * y - a1 * yd  # the filter's equation
+    # the grid's last row is X[-1] (input p[-1]); the table in one pass: y, y' and the
+    # filter's equation y'' = b0 u - a2 y - a1 y' (what concatenating [Xf, X[-1]] and
+    # [uin, p[-1]] and evaluating it on the arrays gives)
+    table = _reference_table(Xf, X[-1], uin, p[-1], b0, a2, a1)
     # with lead the grid begins at t0 - tau, on the ramp history y = p0 + v0 (t - t0)
     tf = plan.t0 + dt * np.arange(K * steps + 1) - tau
-    return PlanReference(
-        t=tf, position=y[:, :3], velocity=yd[:, :3], acceleration=ydd[:, :3],
-        euler=y[:, 3:], euler_rate=yd[:, 3:],
-    )
+    return PlanReference._of_table(tf, table)
