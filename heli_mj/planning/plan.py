@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from heli_mj.model import dynamics
 from heli_mj.model.state import EUL, RATE
 from heli_mj.planning.config import MPCLimits
 from heli_mj.planning.reference import PlanReference, plan_reference
@@ -74,4 +73,20 @@ class Plan:
 
     def euler_rates(self) -> np.ndarray:
         """Theta_dot = Psi(Theta) omega at the plan's samples (eq. 2.19)."""
-        return np.stack([dynamics.psi_matrix(x[EUL]) @ x[RATE] for x in self.x])
+        # `dynamics.psi_matrix` of every sample at once (elementwise: numpy's float64 sin, cos
+        # and tan give an array the bits they give each element), each applied to its rates
+        # by the same matmul as `psi_matrix(x[EUL]) @ x[RATE]`
+        x = self.x
+        phi, theta = x[:, EUL][:, 0], x[:, EUL][:, 1]
+        sp, cp, tt, ct = np.sin(phi), np.cos(phi), np.tan(theta), np.cos(theta)
+        psi = np.empty((len(x), 3, 3))
+        psi[:, 0, 0] = 1.0
+        psi[:, 0, 1] = sp * tt
+        psi[:, 0, 2] = cp * tt
+        psi[:, 1, 0] = 0.0
+        psi[:, 1, 1] = cp
+        psi[:, 1, 2] = -sp
+        psi[:, 2, 0] = 0.0
+        psi[:, 2, 1] = sp / ct
+        psi[:, 2, 2] = cp / ct
+        return np.stack([p @ r for p, r in zip(psi, x[:, RATE], strict=True)])
