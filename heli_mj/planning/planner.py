@@ -323,6 +323,10 @@ class TrajectoryPlanner:
         if cache.get("deck") is not deck:
             cache.clear()
             cache["deck"] = deck
+        plane_rows = getattr(deck, "plane_rows", None)  # a forecast's rows, in one pass
+        rows = None if plane_rows is None else plane_rows(tk.tolist())
+        if rows is not None:
+            return rows[:, 0:3], rows[:, 3:6], rows[:, 6:9]
         out = np.empty((len(tk), 9))
         for k, t in enumerate(tk.tolist()):
             key = round(t, 9)

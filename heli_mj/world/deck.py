@@ -88,6 +88,21 @@ class DeckState:
         return self.velocity + cross(self.omega_world, np.asarray(p_ned) - self.position)
 
 
+@njit(cache=True)
+def normal_up_rows(euler, idx, out):
+    """`DeckState.normal_up` of the Euler angles euler[idx[r]] into out[r, 0:3], for every
+    r: the same libm cos and sin and the same IEEE products, sums and negations, in the same
+    order, as the property's Python floats."""
+    for r in range(len(idx)):
+        i = idx[r]
+        phi, theta, psi = euler[i, 0], euler[i, 1], euler[i, 2]
+        cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        cp, sp = math.cos(psi), math.sin(psi)
+        out[r, 0] = -(cp * st * cf + sp * sf)
+        out[r, 1] = -(sp * st * cf - cp * sf)
+        out[r, 2] = -ct * cf
+
+
 def deck_state(t: float, position: np.ndarray, euler: np.ndarray, velocity: np.ndarray,
                euler_rate: np.ndarray, acceleration: np.ndarray, euler_acc: np.ndarray
                ) -> DeckState:

@@ -24,10 +24,10 @@ from collections import deque
 import numpy as np
 
 from heli_mj.errors import ConfigError
-from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError
+from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError, _all_f64
 from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckMotion, DeckState
+from heli_mj.world.deck import DeckMotion, DeckState, normal_up_rows
 
 RECENT_S = 3.0  # seconds of received messages kept for the pilot's departure check
 
@@ -59,6 +59,23 @@ class DeckForecast:
                  else self.predictor.predict(np.array([float(t)])).state(0))
             self._states[key] = s
         return s
+
+    def plane_rows(self, times: list[float]) -> np.ndarray | None:
+        """(n, 9) rows (normal_up, position, euler) of `state(t)` for each of `times`, when
+        every time is on the grid (else None): the prediction's rows (what its states copy)
+        and their normals in one compiled pass (`world.deck.normal_up_rows`), without
+        building the states (a planner's deck samples)."""
+        grid = self._grid
+        idx = [grid.get(round(float(t), 9)) for t in times]
+        pred = self.prediction
+        if None in idx or not _all_f64(pred.position, pred.euler):
+            return None
+        i = np.array(idx, dtype=np.int64)
+        out = np.empty((len(idx), 9))
+        out[:, 3:6] = pred.position[i]
+        out[:, 6:9] = pred.euler[i]
+        normal_up_rows(pred.euler, i, out)
+        return out
 
 
 class PredictedDeck:
