@@ -229,13 +229,22 @@ def _deck_tail(
     pd_tail = np.empty((n_tail, 6))
     if n_tail == 0:
         return p_tail, pd_tail
-    # the states one by one (as the deck gives them); the arithmetic on all samples at once,
-    # elementwise: each sample's floats from the same IEEE operations in the same order as
-    # the per-sample form pos + (skid_offset - depth) n_up, vel + (skid_offset - depth)
-    # cross(omega_world, n_up) - (sink_rate if sinking else 0) n_up
-    states = [deck.state(float(tk)) for tk in t_tail]
-    n_up = np.array([ds.normal_up for ds in states])
-    om = np.array([ds.omega_world for ds in states])
+    # the states' arrays (a forecast's rows in one pass, else the states one by one); the
+    # arithmetic on all samples at once, elementwise: each sample's floats from the same IEEE
+    # operations in the same order as the per-sample form pos + (skid_offset - depth) n_up,
+    # vel + (skid_offset - depth) cross(omega_world, n_up) - (sink_rate if sinking else 0) n_up
+    motion_rows = getattr(deck, "motion_rows", None)
+    rows = None if motion_rows is None else motion_rows(t_tail.tolist())
+    if rows is not None:
+        pos, euler, vel, euler_rate, n_up, om = rows
+    else:
+        states = [deck.state(float(tk)) for tk in t_tail]
+        n_up = np.array([ds.normal_up for ds in states])
+        om = np.array([ds.omega_world for ds in states])
+        pos = np.array([ds.position for ds in states])
+        vel = np.array([ds.velocity for ds in states])
+        euler = [ds.euler for ds in states]
+        euler_rate = [ds.euler_rate for ds in states]
     sunk = sink_rate * (t_tail - t_end)
     sinking = sunk < press_depth
     lever = (skid_offset - np.minimum(sunk, press_depth))[:, None]
@@ -243,11 +252,10 @@ def _deck_tail(
     cr[:, 0] = om[:, 1] * n_up[:, 2] - om[:, 2] * n_up[:, 1]
     cr[:, 1] = om[:, 2] * n_up[:, 0] - om[:, 0] * n_up[:, 2]
     cr[:, 2] = om[:, 0] * n_up[:, 1] - om[:, 1] * n_up[:, 0]
-    p_tail[:, :3] = np.array([ds.position for ds in states]) + lever * n_up
-    pd_tail[:, :3] = (np.array([ds.velocity for ds in states]) + lever * cr
-                      - np.where(sinking, sink_rate, 0.0)[:, None] * n_up)
-    p_tail[:, 3:] = [ds.euler for ds in states]
-    pd_tail[:, 3:] = [ds.euler_rate for ds in states]
+    p_tail[:, :3] = pos + lever * n_up
+    pd_tail[:, :3] = vel + lever * cr - np.where(sinking, sink_rate, 0.0)[:, None] * n_up
+    p_tail[:, 3:] = euler
+    pd_tail[:, 3:] = euler_rate
     return p_tail, pd_tail
 
 

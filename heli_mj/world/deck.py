@@ -103,6 +103,39 @@ def normal_up_rows(euler, idx, out):
         out[r, 2] = -ct * cf
 
 
+@njit(cache=True)
+def body_rates_rows(euler, rates, out):
+    """`DeckState.omega_body` (`dynamics.body_rates` of its floats) of each row of euler and
+    rates (n, 3) into out (n, 3): the same libm sin and cos and IEEE operations, in order."""
+    for r in range(euler.shape[0]):
+        phi, theta = euler[r, 0], euler[r, 1]
+        dphi, dtheta, dpsi = rates[r, 0], rates[r, 1], rates[r, 2]
+        sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        out[r, 0] = dphi - dpsi * st
+        out[r, 1] = dtheta * cf + dpsi * sf * ct
+        out[r, 2] = -dtheta * sf + dpsi * cf * ct
+
+
+def rotation_rows(euler: np.ndarray) -> np.ndarray:
+    """`dynamics.rotation` of each row of the float64 euler (n, 3): (n, 3, 3), numpy's cos and
+    sin of the whole array (the bits they give each 3-vector) and the same products, sums and
+    differences, elementwise, in the same order."""
+    c, s = np.cos(euler), np.sin(euler)
+    cf, ct, cp = c[:, 0], c[:, 1], c[:, 2]
+    sf, st, sp = s[:, 0], s[:, 1], s[:, 2]
+    R = np.empty((len(euler), 3, 3))
+    R[:, 0, 0] = cp * ct
+    R[:, 0, 1] = cp * st * sf - sp * cf
+    R[:, 0, 2] = cp * st * cf + sp * sf
+    R[:, 1, 0] = sp * ct
+    R[:, 1, 1] = sp * st * sf + cp * cf
+    R[:, 1, 2] = sp * st * cf - cp * sf
+    R[:, 2, 0] = -st
+    R[:, 2, 1] = ct * sf
+    R[:, 2, 2] = ct * cf
+    return R
+
+
 def deck_state(t: float, position: np.ndarray, euler: np.ndarray, velocity: np.ndarray,
                euler_rate: np.ndarray, acceleration: np.ndarray, euler_acc: np.ndarray
                ) -> DeckState:

@@ -27,7 +27,13 @@ from heli_mj.errors import ConfigError
 from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError, _all_f64
 from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckMotion, DeckState, normal_up_rows
+from heli_mj.world.deck import (
+    DeckMotion,
+    DeckState,
+    body_rates_rows,
+    normal_up_rows,
+    rotation_rows,
+)
 
 RECENT_S = 3.0  # seconds of received messages kept for the pilot's departure check
 
@@ -76,6 +82,28 @@ class DeckForecast:
         out[:, 6:9] = pred.euler[i]
         normal_up_rows(pred.euler, i, out)
         return out
+
+    def motion_rows(self, times: list[float]) -> tuple[np.ndarray, ...] | None:
+        """(position, euler, velocity, euler_rate, normal_up, omega_world), each (n, 3), of
+        `state(t)` for each of `times` when every time is on the grid (else None): the
+        prediction's rows, their normals (`normal_up_rows`), and omega_world = R @ omega_body
+        with R (`rotation_rows`) and omega_body (`body_rates_rows`) as a state computes them
+        and the same 3 x 3 @ 3 matmul per sample, without building the states."""
+        grid = self._grid
+        idx = [grid.get(round(float(t), 9)) for t in times]
+        pred = self.prediction
+        if None in idx or not _all_f64(pred.position, pred.euler, pred.velocity,
+                                       pred.euler_rate):
+            return None
+        i = np.array(idx, dtype=np.int64)
+        euler, rates = pred.euler[i], pred.euler_rate[i]
+        n_up = np.empty((len(idx), 3))
+        normal_up_rows(pred.euler, i, n_up)
+        omega_b = np.empty((len(idx), 3))
+        body_rates_rows(euler, rates, omega_b)
+        R = rotation_rows(euler)
+        omega_w = np.array([Rk @ wk for Rk, wk in zip(R, omega_b, strict=True)])
+        return pred.position[i], euler, pred.velocity[i], rates, n_up, omega_w
 
 
 class PredictedDeck:
