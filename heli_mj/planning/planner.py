@@ -80,10 +80,36 @@ class _Structure:
     build_time_s: float
 
 
+# The structures of every planner of one parameter set and config, shared: a campaign builds
+# a planner per landing, and a structure depends only on the model (the parameters and T_s),
+# the config and its key, so equal (params, config) build equal structures (the arrays are
+# only read). At most _SHARED_MAX pairs are kept, the least recently used dropped.
+_SHARED: OrderedDict[tuple[Any, Any], OrderedDict[StructureKey, _Structure]] = OrderedDict()
+_SHARED_MAX = 4
+
+
+def _shared_cache(params: HeliParams, config: MPCConfig) -> OrderedDict[StructureKey, _Structure]:
+    """The structure cache of planners with these parameters and this config (a new one for an
+    unhashable pair)."""
+    key = (params, config)
+    try:
+        cache = _SHARED.get(key)
+    except TypeError:
+        return OrderedDict()
+    if cache is None:
+        cache = _SHARED[key] = OrderedDict()
+        if len(_SHARED) > _SHARED_MAX:
+            _SHARED.popitem(last=False)
+    else:
+        _SHARED.move_to_end(key)
+    return cache
+
+
 class TrajectoryPlanner:
     """Linear MPC of sec. 6.2 at the hover trim; build once, call `touchdown` / `approach`.
 
-    Not thread-safe (the structure cache is a plain dict)."""
+    Not thread-safe (the structure cache is a plain dict, shared by the planners of equal
+    parameters and config in a process)."""
 
     def __init__(self, params: HeliParams | None = None, config: MPCConfig | None = None):
         self.params = params if params is not None else HeliParams()
@@ -94,7 +120,7 @@ class TrajectoryPlanner:
         self.A, self.B, self.f0 = md.A, md.B, md.f0
         self.Ad, self.Bd, self.fd = md.Ad, md.Bd, md.fd
         self.x_trim, self.u_trim = md.x_trim, md.u_trim
-        self._cache: OrderedDict[StructureKey, _Structure] = OrderedDict()
+        self._cache = _shared_cache(self.params, self.config)
         self._deck_cache: dict[Any, Any] = {}
 
     # -- the QP structure ---------------------------------------------------------------
