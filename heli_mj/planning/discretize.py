@@ -99,7 +99,12 @@ def rotation_batch(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     z, o = np.zeros(K), np.ones(K)
 
     def mat(*rows: tuple[np.ndarray, ...]) -> np.ndarray:
-        return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+        # M[:, i, j] = rows[i][j]: the arrays np.stack of np.stack gives, filled in place
+        M = np.empty((K, 3, 3))
+        for i, r in enumerate(rows):
+            for j, v in enumerate(r):
+                M[:, i, j] = v
+        return M
 
     Rx = mat((o, z, z), (z, cf, -sf), (z, sf, cf))
     Ry = mat((ct, z, st), (z, o, z), (-st, z, ct))
