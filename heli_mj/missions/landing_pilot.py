@@ -239,7 +239,7 @@ class LandingPilot(BasePilot):
         return None
 
     # -- the landing moment under uncertainty -------------------------------------------
-    def _assess(self, pred: DeckPrediction, k: float
+    def _assess(self, pred: DeckPrediction, k: float, reasons: bool = True
                 ) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """Score (rad, lower is quieter) and admissibility of each predicted time, and for
         each inadmissible one the first limit it breaks.
@@ -250,7 +250,7 @@ class LandingPilot(BasePilot):
         Admissible: |roll|, |pitch| and |heave rate|, each plus k sigma, within the deck
         limits (max_*; with RMS deck limits, which `_beyond_limits` checks on the measured
         window, within the moment's td_*), and the sigmas of roll, pitch and heave within
-        their caps."""
+        their caps. reasons=False leaves every reason "" (for a caller that drops them)."""
         pc = self.pcfg
         phi, theta = np.abs(pred.euler[:, 0]), np.abs(pred.euler[:, 1])
         s_phi, s_theta = pred.euler_std[:, 0], pred.euler_std[:, 1]
@@ -276,8 +276,9 @@ class LandingPilot(BasePilot):
         why = [""] * len(pred)
         for val, lim, fmt in checks:
             bad = ~(val <= lim)
-            for i in np.flatnonzero(bad & ok):
-                why[i] = fmt.format(float(val[i]), lim)
+            if reasons:
+                for i in np.flatnonzero(bad & ok):
+                    why[i] = fmt.format(float(val[i]), lim)
             ok &= ~bad
         return score, ok, why
 
@@ -558,7 +559,7 @@ class LandingPilot(BasePilot):
         ts = np.concatenate([[self.t_m], np.arange(lo, hi + 1e-9, 0.02)])
         pred = self.deck.predict(ts)
         k = pc.k_sigma if self.t_m - t <= pc.monitor_s + 1e-9 else pc.k_commit
-        score, ok, _ = self._assess(pred, k)
+        score, ok, _ = self._assess(pred, k, reasons=False)
         if not ok[1:].any():
             return False
         cand = np.flatnonzero(ok[1:]) + 1
