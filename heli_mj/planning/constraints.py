@@ -47,6 +47,11 @@ class ClearancePattern(NamedTuple):
     k: np.ndarray  # sample index of each row
     indices: np.ndarray  # CSC indices of G' (one column per row)
     indptr: np.ndarray
+    # G's own CSC arrays (what scipy's `.T.tocsc()` of G' gives: rows ascending in each
+    # column) and the order of G's entries in G''s data
+    g_order: np.ndarray
+    g_indices: np.ndarray
+    g_indptr: np.ndarray
 
 
 # ----------------------------------------------------------------------------------------
@@ -167,21 +172,33 @@ def equality_matrix(model: DiscreteModel, m: int, sx: np.ndarray,
     Bh = model.Bd * su[None, :] / sx[:, None]
     nxv = (m + 1) * NX
     eye = np.arange(NX)
-    k = np.arange(m)
-    ia, ja = np.nonzero(Ah)
-    ib, jb = np.nonzero(Bh)
-    # x_0 rows; eq. 6.4 rows xi_{k+1} - Ah xi_k - Bh nu_k; eq. 6.13 rows
-    dyn_r = NX + NX * k[:, None]
-    rows = np.concatenate([
-        eye, (dyn_r + eye).ravel(), (dyn_r + ia).ravel(), (dyn_r + ib).ravel(),
-        NX + NX * m + eye])
-    cols = np.concatenate([
-        eye, (NX * (k[:, None] + 1) + eye).ravel(), (NX * k[:, None] + ja).ravel(),
-        (nxv + NU * k[:, None] + jb).ravel(), NX * m + eye])
-    vals = np.concatenate([
-        np.ones(NX), np.ones(m * NX), np.tile(-Ah[ia, ja], m), np.tile(-Bh[ib, jb], m),
-        np.ones(NX)])
-    return _csc(rows, cols, vals, ((m + 2) * NX, nxv + m * NU))
+    k = np.arange(m)[:, None]
+    # column by column, rows ascending (the canonical CSC order): the state column (k, j),
+    # k < m, holds row NX k + j (x_0's row for k = 0, else eq. 6.4's xi_k of step k - 1)
+    # = 1 and eq. 6.4's rows NX (k + 1) + i of step k = -Ah[i, j] (i over Ah's nonzeros in
+    # column j); (m, j) holds NX m + j = 1 and the eq. 6.13 row NX (m + 1) + j = 1; the input
+    # column (k, j) eq. 6.4's rows NX (k + 1) + i = -Bh[i, j]
+    ja, ia = np.nonzero(Ah.T)  # by column, then row
+    per_x = np.bincount(ja, minlength=NX) + 1
+    first = np.concatenate([[0], np.cumsum(per_x)[:-1]])
+    t_rows = np.empty(len(ia) + NX, dtype=np.int64)
+    t_vals = np.empty(len(ia) + NX)
+    rest = np.ones(len(t_rows), dtype=bool)
+    rest[first] = False
+    t_rows[first] = eye
+    t_vals[first] = 1.0
+    t_rows[rest] = NX + ia
+    t_vals[rest] = -Ah[ia, ja]
+    jb, ib = np.nonzero(Bh.T)
+    indices = np.concatenate([
+        (t_rows + NX * k).ravel(), np.stack([NX * m + eye, NX * (m + 1) + eye], axis=1).ravel(),
+        (NX + ib + NX * k).ravel()])
+    data = np.concatenate([np.tile(t_vals, m), np.ones(2 * NX), np.tile(-Bh[ib, jb], m)])
+    counts = np.concatenate([np.tile(per_x, m), np.full(NX, 2),
+                             np.tile(np.bincount(jb, minlength=NU), m)])
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    return sp.csc_matrix((data, indices.astype(np.int32), indptr.astype(np.int32)),
+                         shape=((m + 2) * NX, nxv + m * NU))
 
 
 def cost_hessian(m: int, cfg: MPCConfig, sx: np.ndarray, su: np.ndarray,
@@ -195,7 +212,11 @@ def cost_hessian(m: int, cfg: MPCConfig, sx: np.ndarray, su: np.ndarray,
     n = (m + 1) * NX + m * NU
     idx = np.arange(n)
     if not (q_rate > 0.0 and m > 1):
-        return _csc(idx, idx, pdiag, (n, n))
+        # diagonal: _csc(idx, idx, pdiag, (n, n))'s arrays, one entry per nonzero column
+        keep = pdiag != 0.0
+        indptr = np.concatenate([[0], np.cumsum(keep)])
+        return sp.csc_matrix((pdiag[keep], idx[keep].astype(np.int32),
+                              indptr.astype(np.int32)), shape=(n, n))
     # (D'D) kron diag(q_rate su^2), D the first difference: 1, 2, ..., 2, 1 on the diagonal
     # and -1 beside it; every entry doubled (1/2 z'Pz)
     qs = q_rate * su**2
@@ -272,7 +293,18 @@ def clearance_pattern(m: int, geometric: bool, cfg: MPCConfig) -> ClearancePatte
     cols = np.array([0, 1, 2, 6, 7, 8]) if cfg.clearance_points is not None else np.arange(3)
     idx = (rows[:, None] * NX + cols[None, :]).ravel()
     indptr = np.arange(0, len(cols) * len(rows) + 1, len(cols))
-    return ClearancePattern(rows, idx.astype(np.int32), indptr.astype(np.int32))
+    # G = (G')' in CSC: entry e of G' is at row e // len(cols) of G, column idx[e]; ordered by
+    # column, then row (stable), as csr_tocsc of G' fills G's columns
+    r_of = np.repeat(np.arange(len(rows)), len(cols))
+    order = np.lexsort((r_of, idx))
+    g_indptr = np.concatenate([[0], np.cumsum(np.bincount(idx, minlength=n_vars(m)))])
+    return ClearancePattern(rows, idx.astype(np.int32), indptr.astype(np.int32), order,
+                            r_of[order].astype(np.int32), g_indptr.astype(np.int32))
+
+
+def n_vars(m: int) -> int:
+    """Length of the QP variable z for horizon m: (m+1) states and m inputs."""
+    return (m + 1) * NX + m * NU
 
 
 def nominal_attitude(
@@ -337,8 +369,10 @@ def deck_clearance(
         lhs0 = coef[:, :3] @ x_trim[POS] + coef[:, 3:] @ x_trim[EUL] + const
         rhs = -(bound - lhs0)
         data = (-np.hstack([coef[:, :3], coef[:, 3:] * sx[EUL]])).ravel()
-    G = sp.csc_matrix((data, pattern.indices, pattern.indptr),
-                      shape=(n, len(pattern.k))).T.tocsc()
+    # G' (one CSC column per row) transposed to CSC, in one step: the arrays of
+    # `sp.csc_matrix((data, pattern.indices, pattern.indptr), shape=(n, rows)).T.tocsc()`
+    G = sp.csc_matrix((data[pattern.g_order], pattern.g_indices, pattern.g_indptr),
+                      shape=(len(pattern.k), n))
     record = {"k": np.repeat(ks, len(rhs) // max(len(ks), 1)), "coef": coef,
               "const": const, "bound": bound}
     return Rows(G, rhs), record

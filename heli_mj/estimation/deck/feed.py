@@ -24,10 +24,16 @@ from collections import deque
 import numpy as np
 
 from heli_mj.errors import ConfigError
-from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError
+from heli_mj.estimation.deck.base import DeckPrediction, DeckPredictor, NotReadyError, _all_f64
 from heli_mj.estimation.deck.oracle import OraclePredictor
 from heli_mj.sensing.ship_link import ShipLink, ShipLinkConfig, ShipLinkMessage
-from heli_mj.world.deck import DeckMotion, DeckState
+from heli_mj.world.deck import (
+    DeckMotion,
+    DeckState,
+    body_rates_rows,
+    normal_up_rows,
+    rotation_rows,
+)
 
 RECENT_S = 3.0  # seconds of received messages kept for the pilot's departure check
 
@@ -59,6 +65,45 @@ class DeckForecast:
                  else self.predictor.predict(np.array([float(t)])).state(0))
             self._states[key] = s
         return s
+
+    def plane_rows(self, times: list[float]) -> np.ndarray | None:
+        """(n, 9) rows (normal_up, position, euler) of `state(t)` for each of `times`, when
+        every time is on the grid (else None): the prediction's rows (what its states copy)
+        and their normals in one compiled pass (`world.deck.normal_up_rows`), without
+        building the states (a planner's deck samples)."""
+        grid = self._grid
+        idx = [grid.get(round(float(t), 9)) for t in times]
+        pred = self.prediction
+        if None in idx or not _all_f64(pred.position, pred.euler):
+            return None
+        i = np.array(idx, dtype=np.int64)
+        out = np.empty((len(idx), 9))
+        out[:, 3:6] = pred.position[i]
+        out[:, 6:9] = pred.euler[i]
+        normal_up_rows(pred.euler, i, out)
+        return out
+
+    def motion_rows(self, times: list[float]) -> tuple[np.ndarray, ...] | None:
+        """(position, euler, velocity, euler_rate, normal_up, omega_world), each (n, 3), of
+        `state(t)` for each of `times` when every time is on the grid (else None): the
+        prediction's rows, their normals (`normal_up_rows`), and omega_world = R @ omega_body
+        with R (`rotation_rows`) and omega_body (`body_rates_rows`) as a state computes them
+        and the same 3 x 3 @ 3 matmul per sample, without building the states."""
+        grid = self._grid
+        idx = [grid.get(round(float(t), 9)) for t in times]
+        pred = self.prediction
+        if None in idx or not _all_f64(pred.position, pred.euler, pred.velocity,
+                                       pred.euler_rate):
+            return None
+        i = np.array(idx, dtype=np.int64)
+        euler, rates = pred.euler[i], pred.euler_rate[i]
+        n_up = np.empty((len(idx), 3))
+        normal_up_rows(pred.euler, i, n_up)
+        omega_b = np.empty((len(idx), 3))
+        body_rates_rows(euler, rates, omega_b)
+        R = rotation_rows(euler)
+        omega_w = np.array([Rk @ wk for Rk, wk in zip(R, omega_b, strict=True)])
+        return pred.position[i], euler, pred.velocity[i], rates, n_up, omega_w
 
 
 class PredictedDeck:
