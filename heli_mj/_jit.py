@@ -28,9 +28,9 @@ except ImportError:  # pragma: no cover - only where numba is not installed
 
 try:  # np.linalg.inv's ufunc and its error callback, as np.linalg.inv uses them
     from numpy.linalg import _umath_linalg
-    from numpy.linalg._linalg import _raise_linalgerror_singular
+    from numpy.linalg._linalg import _raise_linalgerror_singular  # type: ignore[attr-defined]
 except ImportError:  # pragma: no cover - another numpy layout
-    _umath_linalg = None
+    _umath_linalg = None  # type: ignore[assignment]
 
 
 def inv_stack(a):
