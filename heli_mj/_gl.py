@@ -130,6 +130,19 @@ def context_classes(choice: str | None = None) -> list[tuple[str, type]]:
     return out
 
 
+def _quiet_failed_init(cls: type) -> None:
+    """Give a GL context class a class-level `_context = None` where it has none: mujoco's
+    OSMesa context (4.0.1) reads `self._context` in `free()`, which its `__del__` calls, and
+    an `__init__` that failed before setting it (no OSMesa library on the machine) printed an
+    "Exception ignored ... AttributeError" traceback under the one-line error. The instances
+    that do initialise set their own."""
+    if not hasattr(cls, "_context"):
+        try:
+            cls._context = None  # type: ignore[attr-defined]
+        except (AttributeError, TypeError):  # pragma: no cover - a class that refuses it
+            pass
+
+
 class NoGLContext(Exception):
     """No candidate GL context could be made current and set up; `errors` says why, one
     "name: first line of the error" per candidate."""
@@ -147,6 +160,7 @@ def open_context(width: int, height: int, setup: Callable[[], object],
     errors = []
     for name, cls in context_classes() if candidates is None else candidates:
         gl = None
+        _quiet_failed_init(cls)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

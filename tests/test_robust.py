@@ -213,9 +213,24 @@ def test_help_and_version_load_no_mujoco_and_gl_errors_are_one_line(tmp_path):
     p = cli("gust", MUJOCO_GL="bogus")
     assert p.returncode == 2 and one_line(p.stderr)
     assert "MUJOCO_GL='bogus' is not one of egl, osmesa, glx, glfw, disable" in p.stderr
+    # a backend that cannot load: mujoco 4.0.0 failed at its import (a command without video
+    # then refused in one line); 4.0.1 loads the backend when a context is made, so a
+    # command that renders nothing runs, and one that renders fails in one line at its
+    # first context (no traceback, not even the "Exception ignored" of a half-made context)
+    probe = subprocess.run([sys.executable, "-c", "import mujoco"], capture_output=True,
+                           text=True, env=env(MUJOCO_GL="osmesa"))
     p = cli("gust", "--duration", "0.1", "--t-gust", "0", MUJOCO_GL="osmesa")
-    assert p.returncode == 2 and one_line(p.stderr) and "Traceback" not in p.stderr
-    assert "cannot load its osmesa OpenGL backend" in p.stderr
+    if probe.returncode != 0:
+        assert p.returncode == 2 and one_line(p.stderr) and "Traceback" not in p.stderr
+        assert "cannot load its osmesa OpenGL backend" in p.stderr
+    else:
+        assert p.returncode == 0 and p.stderr == "" and "step gust" in p.stdout
+    p = cli("land", "--preset", "thesis", "--out", tmp_path / "osmesa", "--size", "320x240",
+            MUJOCO_GL="osmesa")
+    if p.returncode != 0:  # no OSMesa on this machine (the usual case): one line
+        assert p.returncode == 2 and one_line(p.stderr), p.stderr
+        assert "Traceback" not in p.stderr and "Exception ignored" not in p.stderr
+        assert "OpenGL" in p.stderr and "--no-video" in p.stderr
     p = cli("land", "--out", tmp_path, PYOPENGL_PLATFORM="osmesa")
     assert p.returncode == 2 and one_line(p.stderr) and "{!r}" not in p.stderr
     assert "PYOPENGL_PLATFORM='osmesa' contradicts MUJOCO_GL='egl': unset" in p.stderr
